@@ -1,0 +1,47 @@
+# Two entry points for a fresh Debian 12 machine (as root):
+#   make run    the main job (writes its figures under out/)
+#   make test   all tests: ctest and pytest
+# Everything else is set up on the way and not redone when nothing changed.
+SHELL := /bin/bash
+VENV := .venv
+PY := $(VENV)/bin/python
+DEPS := $(VENV)/.deps-installed
+INSTALLED := $(VENV)/.commfield-installed
+CTEST_DIR := build/ctest
+SOURCES := $(shell find cpp bindings python -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.pyi' \) 2>/dev/null) \
+           CMakeLists.txt pyproject.toml
+OUT ?= out
+
+.PHONY: run test setup cpp-tests sanitize bench clean
+
+run: $(INSTALLED)
+	$(VENV)/bin/commfield fit examples/measurements.csv --base 10,10 --base-height 0.5 --threshold 25 --out $(OUT)/fit
+
+test: $(INSTALLED) cpp-tests
+	bash scripts/test.sh
+
+setup: $(INSTALLED)
+
+$(DEPS): scripts/bootstrap.sh requirements-dev.txt
+	bash scripts/bootstrap.sh
+	touch $@
+
+# Editable install: Python sources are live, the compiled module is rebuilt when C++ changes.
+$(INSTALLED): $(DEPS) $(SOURCES)
+	$(PY) -m pip install -q --no-build-isolation --no-deps -e .
+	touch $@
+
+cpp-tests: $(DEPS)
+	$(VENV)/bin/cmake -S . -B $(CTEST_DIR) -G Ninja -DCOMMFIELD_TESTS=ON -DCOMMFIELD_BENCH=ON >/dev/null
+	$(VENV)/bin/cmake --build $(CTEST_DIR)
+
+# AddressSanitizer + UBSan over the whole suite (C++ tests and the Python module).
+sanitize: $(DEPS)
+	bash scripts/sanitize.sh
+
+bench: $(INSTALLED) cpp-tests
+	$(CTEST_DIR)/commfield_bench
+	$(PY) bench/bench_channel.py
+
+clean:
+	rm -rf build $(VENV) out

@@ -1,0 +1,160 @@
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "commfield/kriging.hpp"
+#include "commfield/learning.hpp"
+#include "commfield/likelihood.hpp"
+
+namespace py = pybind11;
+using namespace commfield;
+
+namespace {
+
+py::dict report_dict(const FitReport& r) {
+  py::dict d;
+  d["method"] = r.method;
+  d["log_likelihood"] = r.log_likelihood;
+  d["n_evaluations"] = r.n_evaluations;
+  d["converged"] = r.converged;
+  d["bounds_binding"] = r.bounds_binding;
+  d["message"] = r.message;
+  d["stderr"] = Vector5(r.stderr_);
+  return d;
+}
+
+Base make_base(double x, double y, double h) {
+  Base b{x, y, h};
+  b.validate();
+  return b;
+}
+
+}  // namespace
+
+void register_channel(py::module_& m) {
+  py::class_<ChannelParams>(m, "ChannelParams", "Channel parameters (dB, dB^2, m)")
+      .def(py::init([](double K, double n, double z2, double beta, double w2) {
+             ChannelParams p{K, n, z2, beta, w2};
+             p.validate();
+             return p;
+           }),
+           py::arg("K_PL"), py::arg("n_PL"), py::arg("zeta2"), py::arg("beta"), py::arg("omega2"))
+      .def_readonly("K_PL", &ChannelParams::K_PL)
+      .def_readonly("n_PL", &ChannelParams::n_PL)
+      .def_readonly("zeta2", &ChannelParams::zeta2)
+      .def_readonly("beta", &ChannelParams::beta)
+      .def_readonly("omega2", &ChannelParams::omega2);
+
+  py::class_<Kriging>(m, "Kriging", "Eq. (4) prediction conditioned on SNR samples")
+      .def(py::init([](PointsRef X, VectorRef y, const ChannelParams& p, double bx, double by,
+                       double bh) { return Kriging(X, y, p, make_base(bx, by, bh)); }),
+           py::arg("X"), py::arg("y"), py::arg("params"), py::arg("base_x"), py::arg("base_y"),
+           py::arg("base_height"), py::call_guard<py::gil_scoped_release>())
+      .def_property_readonly("size", &Kriging::size)
+      .def(
+          "predict",
+          [](const Kriging& k, PointsRef Q) {
+            Prediction p;
+            {
+              py::gil_scoped_release nogil;
+              p = k.predict(Q);
+            }
+            return py::make_tuple(p.mean, p.var);
+          },
+          py::arg("Q"), "(mean, variance) at each row of Q")
+      .def(
+          "predict_grad",
+          [](const Kriging& k, PointsRef Q) {
+            PredictionGrad p;
+            {
+              py::gil_scoped_release nogil;
+              p = k.predict_grad(Q);
+            }
+            return py::make_tuple(p.mean, p.std, p.grad_mean, p.grad_std, p.singular);
+          },
+          py::arg("Q"), "(mean, std, grad_mean, grad_std, singular) at each row of Q")
+      .def(
+          "connectivity",
+          [](const Kriging& k, PointsRef Q, double threshold, bool with_grad) {
+            Connectivity c;
+            {
+              py::gil_scoped_release nogil;
+              c = k.connectivity(Q, threshold, with_grad);
+            }
+            return py::make_tuple(c.lambda, c.grad);
+          },
+          py::arg("Q"), py::arg("threshold"), py::arg("with_grad"),
+          "(lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false");
+
+  py::class_<Likelihood>(m, "Likelihood", "Gaussian log-likelihood of SNR samples")
+      .def(py::init([](PointsRef X, VectorRef y, double bx, double by, double bh) {
+             return Likelihood(X, y, make_base(bx, by, bh));
+           }),
+           py::arg("X"), py::arg("y"), py::arg("base_x"), py::arg("base_y"),
+           py::arg("base_height"), py::call_guard<py::gil_scoped_release>())
+      .def(
+          "profiled",
+          [](const Likelihood& l, const Eigen::Vector3d& theta) {
+            Eigen::Vector3d g;
+            Eigen::Vector2d t;
+            double v;
+            {
+              py::gil_scoped_release nogil;
+              v = l.profiled(theta, &g, &t);
+            }
+            return py::make_tuple(v, g, t);
+          },
+          py::arg("theta"), "(loglik, grad, trend) at theta = log(zeta2, beta, omega2)")
+      .def(
+          "full",
+          [](const Likelihood& l, const ChannelParams& p) {
+            Vector5 g;
+            double v;
+            {
+              py::gil_scoped_release nogil;
+              v = l.full(p, &g);
+            }
+            return py::make_tuple(v, g);
+          },
+          py::arg("params"), "(loglik, grad in K_PL, n_PL, zeta2, beta, omega2)");
+
+  m.def(
+      "fit_mle",
+      [](PointsRef X, VectorRef y, double bx, double by, double bh, int n_starts,
+         int max_evaluations, double xtol_rel, const Eigen::Vector3d& lower,
+         const Eigen::Vector3d& upper) {
+        MleOptions o;
+        o.n_starts = n_starts;
+        o.max_evaluations = max_evaluations;
+        o.xtol_rel = xtol_rel;
+        o.bounds.lower = lower;
+        o.bounds.upper = upper;
+        FitResult r;
+        {
+          py::gil_scoped_release nogil;
+          r = fit_mle(X, y, make_base(bx, by, bh), o);
+        }
+        return py::make_tuple(r.params, report_dict(r.report));
+      },
+      py::arg("X"), py::arg("y"), py::arg("base_x"), py::arg("base_y"), py::arg("base_height"),
+      py::arg("n_starts"), py::arg("max_evaluations"), py::arg("xtol_rel"), py::arg("lower"),
+      py::arg("upper"), "Maximum-likelihood channel fit: (params, report)");
+  m.def(
+      "fit_wls",
+      [](PointsRef X, VectorRef y, double bx, double by, double bh, int n_bins,
+         double max_distance, int min_pairs) {
+        WlsOptions o;
+        o.n_bins = n_bins;
+        o.max_distance = max_distance;
+        o.min_pairs = min_pairs;
+        FitResult r;
+        {
+          py::gil_scoped_release nogil;
+          r = fit_wls(X, y, make_base(bx, by, bh), o);
+        }
+        return py::make_tuple(r.params, report_dict(r.report));
+      },
+      py::arg("X"), py::arg("y"), py::arg("base_x"), py::arg("base_y"), py::arg("base_height"),
+      py::arg("n_bins"), py::arg("max_distance"), py::arg("min_pairs"),
+      "The authors' weighted least-squares channel fit: (params, report)");
+}

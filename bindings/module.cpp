@@ -1,0 +1,16 @@
+// commfield._core: creates the module and registers one area per file. No numerics here.
+#include <pybind11/pybind11.h>
+
+namespace py = pybind11;
+
+void register_grid(py::module_& m);
+void register_channel(py::module_& m);
+void register_mission(py::module_& m);
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "commfield's compiled numeric core (private: import commfield instead)";
+  m.attr("__version__") = COMMFIELD_VERSION;
+  register_grid(m);
+  register_channel(m);
+  register_mission(m);
+}

@@ -1,0 +1,43 @@
+#pragma once
+/// @brief The channel model of the paper's Sec. II-A: path loss, shadowing, multipath (dB).
+#include <string>
+
+#include "commfield/types.hpp"
+
+namespace commfield {
+
+/// @brief Parameters of Upsilon(q) = K_PL - 10 n_PL log10 ||q - q_b|| + shadowing + multipath.
+/// zeta2: shadowing variance (dB^2); beta: its decorrelation distance (m);
+/// omega2: multipath variance (dB^2).
+struct ChannelParams {
+  double K_PL = 0.0;
+  double n_PL = 0.0;
+  double zeta2 = 1.0;
+  double beta = 1.0;
+  double omega2 = 0.0;
+
+  /// @brief Throws std::invalid_argument naming the first non-finite or out-of-range value.
+  void validate() const;
+};
+
+/// @brief The fusion center: horizontal position and antenna height (m).
+struct Base {
+  double x = 0.0;
+  double y = 0.0;
+  double height = 0.0;
+
+  void validate() const;
+  /// @brief Squared 3-D distance from a point on the ground to the antenna.
+  double dist2(double px, double py) const {
+    const double dx = px - x, dy = py - y;
+    return dx * dx + dy * dy + height * height;
+  }
+  /// @brief Second entry of gamma(q) = [1, -10 log10 ||q - q_b||] (Eq. 4).
+  double gamma2(double px, double py) const;
+};
+
+/// @brief Throws std::invalid_argument unless all entries are finite (what: a name for the message).
+void require_finite(const Eigen::Ref<const Eigen::MatrixXd>& a, const std::string& what);
+void require_finite(const PointsRef& a, const std::string& what);
+
+}  // namespace commfield

@@ -1,0 +1,179 @@
+#include "commfield/kriging.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "lapack.hpp"
+
+namespace commfield {
+
+namespace {
+constexpr Eigen::Index kBlock = 256;  // queries per block: M x 256 doubles stay in cache
+constexpr double kLn10 = 2.302585092994046;
+}  // namespace
+
+Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Base& base)
+    : params_(params), base_(base) {
+  params.validate();
+  base.validate();
+  const Eigen::Index m = X.rows();
+  if (y.size() != m) {
+    std::ostringstream s;
+    s << "X has " << m << " rows but y has " << y.size() << " values";
+    throw std::invalid_argument(s.str());
+  }
+  if (m < 1) throw std::invalid_argument("kriging needs at least one sample");
+  require_finite(X, "sample positions X");
+  require_finite(Eigen::Ref<const Eigen::MatrixXd>(y), "samples y");
+  x_ = X.col(0).array();
+  y_ = X.col(1).array();
+
+  chol_.resize(m, m);
+  for (Eigen::Index j = 0; j < m; ++j) {
+    const Eigen::ArrayXd d = ((x_ - x_(j)).square() + (y_ - y_(j)).square()).sqrt();
+    chol_.col(j) = (params.zeta2 * (-d / params.beta).exp()).matrix();
+    chol_(j, j) += params.omega2;
+  }
+  const int info = lapack::cholesky_lower(chol_);
+  if (info != 0) {
+    std::ostringstream s;
+    s << "the sample covariance U is not positive definite (leading minor " << info
+      << " of " << m << "); samples at (nearly) the same position need a nugget omega2 > 0";
+    throw std::domain_error(s.str());
+  }
+  chol_.triangularView<Eigen::StrictlyUpper>().setZero();
+  Vector r(m);
+  for (Eigen::Index i = 0; i < m; ++i)
+    r(i) = y(i) - params.K_PL - params.n_PL * base.gamma2(x_(i), y_(i));
+  alpha_ = chol_.triangularView<Eigen::Lower>().solve(r);
+  chol_.triangularView<Eigen::Lower>().transpose().solveInPlace(alpha_);
+}
+
+template <bool kGrad>
+void Kriging::eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, double* mean,
+                         double* var, Points* gmean, Points* gvar, BoolArray* singular) const {
+  const Eigen::Index m = size();
+  const double z2 = params_.zeta2, beta = params_.beta;
+  Matrix phi(m, nb);
+  Matrix dist;
+  if (kGrad) dist.resize(m, nb);
+  for (Eigen::Index c = 0; c < nb; ++c) {
+    const double qx = Q(k0 + c, 0), qy = Q(k0 + c, 1);
+    const Eigen::ArrayXd d = ((x_ - qx).square() + (y_ - qy).square()).sqrt();
+    phi.col(c) = (z2 * (-d / beta).exp()).matrix();
+    if (kGrad) dist.col(c) = d.matrix();
+  }
+  // Eq. (4): mean = gamma^T theta + phi^T alpha
+  const Vector kr = phi.transpose() * alpha_;
+  Matrix v = phi;
+  chol_.triangularView<Eigen::Lower>().solveInPlace(v);  // V = L^{-1} phi
+  const Eigen::VectorXd quad = v.colwise().squaredNorm().transpose();
+  Matrix w;
+  if (kGrad) {
+    w = v;
+    chol_.triangularView<Eigen::Lower>().transpose().solveInPlace(w);  // U^{-1} phi
+  }
+  const double sill = z2 + params_.omega2;
+  for (Eigen::Index c = 0; c < nb; ++c) {
+    const Eigen::Index k = k0 + c;
+    const double qx = Q(k, 0), qy = Q(k, 1);
+    mean[k] = params_.K_PL + params_.n_PL * base_.gamma2(qx, qy) + kr(c);
+    var[k] = std::max(0.0, sill - quad(c));
+    if constexpr (kGrad) {
+      // d phi_i / dq = -(phi_i / beta) (q - q_i) / d_i, undefined at d_i = 0.
+      double gmx = 0, gmy = 0, gvx = 0, gvy = 0;
+      bool sing = false;
+      for (Eigen::Index i = 0; i < m; ++i) {
+        const double d = dist(i, c);
+        if (d < kCoincident) {
+          sing = true;
+          continue;
+        }
+        const double s = -phi(i, c) / (beta * d);
+        const double dx = s * (qx - x_(i)), dy = s * (qy - y_(i));
+        gmx += dx * alpha_(i);
+        gmy += dy * alpha_(i);
+        gvx += dx * w(i, c);
+        gvy += dy * w(i, c);
+      }
+      const double r2 = base_.dist2(qx, qy);
+      const double hx = qx - base_.x, hy = qy - base_.y;
+      if (hx * hx + hy * hy < kCoincident * kCoincident) sing = true;
+      const double tg = -10.0 / kLn10 / r2 * params_.n_PL;  // d gamma2/dq * n_PL, per unit (q - q_b)
+      (*gmean)(k, 0) = tg * hx + gmx;
+      (*gmean)(k, 1) = tg * hy + gmy;
+      (*gvar)(k, 0) = -2.0 * gvx;  // d sigma^2/dq = -2 (d phi/dq)^T U^{-1} phi
+      (*gvar)(k, 1) = -2.0 * gvy;
+      (*singular)(k) = sing;
+    }
+  }
+}
+
+Prediction Kriging::predict(PointsRef Q) const {
+  require_finite(Q, "query positions");
+  const Eigen::Index n = Q.rows();
+  Prediction out{Vector(n), Vector(n)};
+  const Eigen::Index nblocks = (n + kBlock - 1) / kBlock;
+#pragma omp parallel for schedule(dynamic)
+  for (Eigen::Index b = 0; b < nblocks; ++b) {
+    const Eigen::Index k0 = b * kBlock;
+    eval_block<false>(Q, k0, std::min(kBlock, n - k0), out.mean.data(), out.var.data(), nullptr,
+                      nullptr, nullptr);
+  }
+  return out;
+}
+
+PredictionGrad Kriging::predict_grad(PointsRef Q) const {
+  require_finite(Q, "query positions");
+  const Eigen::Index n = Q.rows();
+  PredictionGrad out{Vector(n), Vector(n), Points(n, 2), Points(n, 2), BoolArray(n)};
+  Points gvar(n, 2);
+  const Eigen::Index nblocks = (n + kBlock - 1) / kBlock;
+#pragma omp parallel for schedule(dynamic)
+  for (Eigen::Index b = 0; b < nblocks; ++b) {
+    const Eigen::Index k0 = b * kBlock;
+    eval_block<true>(Q, k0, std::min(kBlock, n - k0), out.mean.data(), out.std.data(),
+                     &out.grad_mean, &gvar, &out.singular);
+  }
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const double s = std::sqrt(out.std(k));  // out.std holds the variance until here
+    out.std(k) = s;
+    // d sigma = d sigma^2 / (2 sigma); no gradient where sigma vanishes.
+    out.grad_std.row(k) = s > 0.0 ? Eigen::RowVector2d(gvar.row(k) / (2.0 * s))
+                                  : Eigen::RowVector2d::Zero();
+  }
+  return out;
+}
+
+Connectivity connectivity_from(const PredictionGrad& p, double threshold) {
+  const Eigen::Index n = p.mean.size();
+  Connectivity out{Vector(n), Points::Zero(n, 2)};
+  constexpr double kInvSqrt2 = 0.7071067811865476, kInvSqrt2Pi = 0.3989422804014327;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const double s = p.std(k), gap = p.mean(k) - threshold;
+    if (!(s > 0.0)) {  // a known value: lambda is a step, flat almost everywhere
+      out.lambda(k) = gap > 0 ? 1.0 : (gap < 0 ? 0.0 : 0.5);
+      continue;
+    }
+    const double z = gap / s;
+    out.lambda(k) = 0.5 * std::erfc(-z * kInvSqrt2);  // Q((TH - mean)/std) = Phi(z)
+    if (!p.singular(k)) {
+      const double dens = kInvSqrt2Pi * std::exp(-0.5 * z * z);
+      out.grad.row(k) = dens * (p.grad_mean.row(k) - z * p.grad_std.row(k)) / s;
+    }
+  }
+  return out;
+}
+
+Connectivity Kriging::connectivity(PointsRef Q, double threshold, bool with_grad) const {
+  if (!std::isfinite(threshold))
+    throw std::invalid_argument("threshold must be a finite SNR in dB");
+  if (with_grad) return connectivity_from(predict_grad(Q), threshold);
+  const Prediction p = predict(Q);
+  PredictionGrad pg{p.mean, p.var.cwiseSqrt(), Points::Zero(p.mean.size(), 2),
+                    Points::Zero(p.mean.size(), 2), BoolArray::Constant(p.mean.size(), true)};
+  return connectivity_from(pg, threshold);
+}
+
+}  // namespace commfield

@@ -1,0 +1,353 @@
+#include "commfield/learning.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <nlopt.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Dense>
+
+namespace commfield {
+
+namespace {
+
+constexpr const char* kCovNames[3] = {"zeta2", "beta", "omega2"};
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct Objective {
+  explicit Objective(const Likelihood* l) : lik(l) {}
+  const Likelihood* lik;
+  int evaluations = 0;
+  double best = -std::numeric_limits<double>::infinity();
+  std::vector<double> best_x;
+};
+
+double nlopt_objective(unsigned n, const double* x, double* grad, void* data) {
+  auto* obj = static_cast<Objective*>(data);
+  ++obj->evaluations;
+  const Eigen::Vector3d th(x[0], x[1], x[2]);
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  double ll = obj->lik->profiled(th, grad ? &g : nullptr);
+  if (!std::isfinite(ll)) {
+    ll = -1e300;  // not positive definite: a wall, not a NaN
+    g.setZero();
+  }
+  if (grad)
+    for (unsigned k = 0; k < n; ++k) grad[k] = g(k);
+  if (ll > obj->best) {
+    obj->best = ll;
+    obj->best_x.assign(x, x + n);
+  }
+  return ll;
+}
+
+double residual_variance(const Likelihood& lik) {
+  Vector res;
+  lik.ols_trend(&res);
+  const double s2 = res.squaredNorm() / std::max<Eigen::Index>(1, res.size() - 2);
+  if (!(s2 > 0.0))
+    throw std::invalid_argument(
+        "the samples have no variation about the path-loss trend: nothing to learn about "
+        "shadowing");
+  return s2;
+}
+
+void resolve_bounds(const CovarianceBounds& b, double s2, double diameter, Eigen::Vector3d& lo,
+                    Eigen::Vector3d& hi) {
+  const Eigen::Vector3d dlo(1e-4 * s2, 1e-3 * diameter, 1e-6 * s2);
+  const Eigen::Vector3d dhi(1e3 * s2, 1e2 * diameter, 10.0 * s2);
+  for (int k = 0; k < 3; ++k) {
+    lo(k) = std::isfinite(b.lower(k)) && b.lower(k) > 0 ? b.lower(k) : dlo(k);
+    hi(k) = std::isfinite(b.upper(k)) && b.upper(k) > 0 ? b.upper(k) : dhi(k);
+    if (!(lo(k) < hi(k))) {
+      std::ostringstream m;
+      m << "bounds for " << kCovNames[k] << " must satisfy lower < upper, got [" << lo(k)
+        << ", " << hi(k) << "]";
+      throw std::invalid_argument(m.str());
+    }
+  }
+}
+
+// Projected gradient: components that push out through an active bound do not count.
+double projected_gradient_norm(const Eigen::Vector3d& g, const Eigen::Vector3d& th,
+                               const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  double n = 0;
+  for (int k = 0; k < 3; ++k) {
+    const bool at_lo = th(k) <= lo(k) + 1e-7, at_hi = th(k) >= hi(k) - 1e-7;
+    if ((at_lo && g(k) < 0) || (at_hi && g(k) > 0)) continue;
+    n = std::max(n, std::abs(g(k)));
+  }
+  return n;
+}
+
+struct LocalResult {
+  Eigen::Vector3d theta;
+  double ll;
+  nlopt::result code;
+  bool failed;
+};
+
+LocalResult local_opt(Objective& obj, nlopt::algorithm alg, const Eigen::Vector3d& start,
+                      const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, int maxeval,
+                      double xtol) {
+  nlopt::opt opt(alg, 3);  // RAII: the handle is freed with `opt`
+  opt.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + 3));
+  opt.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + 3));
+  opt.set_max_objective(nlopt_objective, &obj);
+  opt.set_xtol_rel(xtol);
+  opt.set_ftol_abs(1e-10);
+  opt.set_maxeval(maxeval);
+  if (alg == nlopt::LD_LBFGS) opt.set_vector_storage(10);
+  if (alg == nlopt::LN_BOBYQA) opt.set_initial_step(0.5);
+  std::vector<double> x(start.data(), start.data() + 3);
+  double f = -std::numeric_limits<double>::infinity();
+  LocalResult r{start, f, nlopt::FAILURE, false};
+  obj.best = -std::numeric_limits<double>::infinity();
+  try {
+    r.code = opt.optimize(x, f);
+  } catch (const nlopt::roundoff_limited&) {
+    r.code = nlopt::ROUNDOFF_LIMITED;  // usually at the optimum, to within rounding
+  } catch (const std::exception&) {
+    r.failed = true;
+  }
+  // The best point the optimiser evaluated (it may stop elsewhere after a failure).
+  if (!obj.best_x.empty() && obj.best > f) {
+    x = obj.best_x;
+    f = obj.best;
+  }
+  r.theta = Eigen::Vector3d(x[0], x[1], x[2]);
+  r.ll = f;
+  if (!std::isfinite(f) || f <= -1e300) r.failed = true;
+  return r;
+}
+
+Eigen::Vector3d clip(const Eigen::Vector3d& v, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  return v.cwiseMax(lo).cwiseMin(hi);
+}
+
+}  // namespace
+
+Vector5 standard_errors(const Likelihood& lik, const ChannelParams& p,
+                        const std::vector<bool>& fixed, std::string* message) {
+  Vector5 se = Vector5::Constant(kNaN);
+  const Vector5 x0(p.K_PL, p.n_PL, p.zeta2, p.beta, p.omega2);
+  std::vector<int> free;
+  for (int k = 0; k < 5; ++k)
+    if (!fixed[k]) free.push_back(k);
+  if (free.empty()) return se;
+  const int nf = static_cast<int>(free.size());
+  Matrix h(nf, nf);
+  auto at = [&](const Vector5& x) {
+    ChannelParams q{x(0), x(1), x(2), x(3), x(4)};
+    Vector5 g;
+    lik.full(q, &g);
+    return g;
+  };
+  for (int a = 0; a < nf; ++a) {
+    const int k = free[a];
+    const double step = 1e-5 * std::max(std::abs(x0(k)), k < 2 ? 1.0 : 1e-12);
+    Vector5 xp = x0, xm = x0;
+    xp(k) += step;
+    xm(k) -= step;
+    if (k >= 2 && xm(k) <= 0) xm(k) = x0(k);  // stay in the domain
+    const Vector5 d = (at(xp) - at(xm)) / (xp(k) - xm(k));
+    for (int b = 0; b < nf; ++b) h(b, a) = -d(free[b]);
+  }
+  h = 0.5 * (h + h.transpose()).eval();  // observed information
+  Eigen::LLT<Matrix> llt(h);
+  if (llt.info() != Eigen::Success) {
+    if (message) *message += " observed information not positive definite: no standard errors;";
+    return se;
+  }
+  const Matrix cov = llt.solve(Matrix::Identity(nf, nf));
+  for (int a = 0; a < nf; ++a) se(free[a]) = std::sqrt(cov(a, a));
+  return se;
+}
+
+FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& opt) {
+  if (opt.n_starts < 1) throw std::invalid_argument("n_starts must be at least 1");
+  if (opt.max_evaluations < 10) throw std::invalid_argument("max_evaluations must be at least 10");
+  const Likelihood lik(X, y, base);
+  const double s2 = residual_variance(lik);
+  const double diam = lik.diameter();
+  Eigen::Vector3d lo, hi;
+  resolve_bounds(opt.bounds, s2, diam, lo, hi);
+  const Eigen::Vector3d llo = lo.array().log(), lhi = hi.array().log();
+
+  // Starting points: the WLS estimate, then a spread over the box.
+  std::vector<Eigen::Vector3d> starts;
+  try {
+    const FitResult w = fit_wls(X, y, base);
+    starts.emplace_back(std::log(w.params.zeta2), std::log(w.params.beta),
+                        std::log(std::max(w.params.omega2, 0.05 * s2)));
+  } catch (const std::exception&) {
+  }
+  const double fallback[][3] = {{1.0, 0.2, 0.1}, {0.5, 0.05, 0.3}, {2.0, 1.0, 0.02},
+                                {0.2, 0.01, 0.7}, {4.0, 2.0, 0.01}, {1.0, 0.5, 0.5}};
+  for (int k = 0; static_cast<int>(starts.size()) < opt.n_starts; ++k) {
+    const auto& f = fallback[k % 6];
+    const double scale = 1.0 + k / 6;  // further cycles spread wider
+    starts.emplace_back(std::log(f[0] * s2 * scale), std::log(f[1] * diam * scale),
+                        std::log(f[2] * s2 / scale));
+  }
+  starts.resize(opt.n_starts);
+
+  Objective obj(&lik);
+  // Stage 1: a short local run from every start; stage 2: polish the best one.
+  LocalResult best{Eigen::Vector3d::Zero(), -std::numeric_limits<double>::infinity(),
+                   nlopt::FAILURE, true};
+  for (const auto& s : starts) {
+    LocalResult r = local_opt(obj, nlopt::LD_LBFGS, clip(s, llo, lhi), llo, lhi,
+                              std::min(30, opt.max_evaluations), 1e-4);
+    if (!r.failed && r.ll > best.ll) best = r;
+  }
+  std::string message;
+  std::string optimizer = "LD_LBFGS";
+  if (best.failed) {
+    message += " gradient-based starts failed;";
+  } else {
+    LocalResult r = local_opt(obj, nlopt::LD_LBFGS, best.theta, llo, lhi, opt.max_evaluations,
+                              opt.xtol_rel);
+    if (!r.failed && r.ll >= best.ll) best = r;
+  }
+  Eigen::Vector3d g;
+  double ll = best.failed ? -std::numeric_limits<double>::infinity() : lik.profiled(best.theta, &g);
+  if (best.failed || projected_gradient_norm(g, best.theta, llo, lhi) > 1e-3) {
+    // Derivative-free fallback from the best point so far.
+    const Eigen::Vector3d from = best.failed ? clip(starts[0], llo, lhi) : best.theta;
+    LocalResult r = local_opt(obj, nlopt::LN_BOBYQA, from, llo, lhi, opt.max_evaluations,
+                              opt.xtol_rel);
+    if (!r.failed && (best.failed || r.ll > best.ll)) {
+      best = r;
+      optimizer = "LN_BOBYQA";
+      message += " derivative-free fallback used;";
+    }
+    if (!best.failed) ll = lik.profiled(best.theta, &g);
+  }
+  if (best.failed)
+    throw std::domain_error("maximum likelihood failed from every start: the covariance was "
+                            "never positive definite; check for duplicate positions");
+
+  Eigen::Vector2d trend;
+  lik.profiled(best.theta, nullptr, &trend);
+  const Eigen::Vector3d c = best.theta.array().exp();
+  FitResult out;
+  out.params = ChannelParams{trend(0), trend(1), c(0), c(1), c(2)};
+  FitReport& rep = out.report;
+  rep.method = "mle";
+  rep.log_likelihood = ll;
+  rep.n_evaluations = obj.evaluations;
+  const double pg = projected_gradient_norm(g, best.theta, llo, lhi);
+  rep.converged = pg <= 1e-3;
+  std::vector<bool> fixed(5, false);
+  for (int k = 0; k < 3; ++k) {
+    const double tol = 1e-6 * std::max(1.0, std::abs(llo(k)));
+    if (best.theta(k) <= llo(k) + tol || best.theta(k) >= lhi(k) - tol) {
+      rep.bounds_binding.emplace_back(kCovNames[k]);
+      fixed[2 + k] = true;
+    }
+  }
+  std::ostringstream m;
+  m << optimizer << " from " << opt.n_starts << " starts; projected gradient " << pg << ";"
+    << message;
+  rep.message = m.str();
+  std::string se_msg;
+  rep.stderr_ = standard_errors(lik, out.params, fixed, &se_msg);
+  rep.message += se_msg;
+  return out;
+}
+
+FitResult fit_wls(PointsRef X, VectorRef y, const Base& base, const WlsOptions& opt) {
+  if (opt.n_bins < 2) throw std::invalid_argument("n_bins must be at least 2");
+  if (opt.min_pairs < 1) throw std::invalid_argument("min_pairs must be at least 1");
+  const Likelihood lik(X, y, base);
+  Vector e;
+  const Eigen::Vector2d th = lik.ols_trend(&e);
+  const Eigen::Index m = e.size();
+  const double s2 = residual_variance(lik);
+  const Matrix& d = lik.distances();
+  const double dmax = opt.max_distance > 0 ? opt.max_distance : 0.5 * lik.diameter();
+  const double width = dmax / opt.n_bins;
+  Eigen::ArrayXd sum = Eigen::ArrayXd::Zero(opt.n_bins), lag = sum, cnt = sum;
+  for (Eigen::Index j = 0; j < m; ++j)
+    for (Eigen::Index i = j + 1; i < m; ++i) {
+      const double dij = d(i, j);
+      if (dij >= dmax) continue;
+      const int b = std::min(opt.n_bins - 1, static_cast<int>(dij / width));
+      sum(b) += e(i) * e(j);
+      lag(b) += dij;
+      cnt(b) += 1;
+    }
+  // Weighted least squares of ln r(d) = ln zeta2 - d / beta over bins with enough pairs
+  // and a positive correlation (the log of a non-positive one does not exist).
+  std::vector<double> xs, ys, ws;
+  for (int b = 0; b < opt.n_bins; ++b) {
+    if (cnt(b) < opt.min_pairs) continue;
+    const double r = sum(b) / cnt(b);
+    if (!(r > 0)) continue;
+    xs.push_back(lag(b) / cnt(b));
+    ys.push_back(std::log(r));
+    ws.push_back(cnt(b));
+  }
+  if (xs.size() < 2) {
+    std::ostringstream s;
+    s << "wls: only " << xs.size() << " distance bin(s) with at least " << opt.min_pairs
+      << " pairs and a positive residual correlation; use more samples, fewer bins, or "
+         "method='mle'";
+    throw std::domain_error(s.str());
+  }
+  const Eigen::Index nb = static_cast<Eigen::Index>(xs.size());
+  Matrix a(nb, 2);
+  Vector b(nb), w(nb);
+  for (Eigen::Index k = 0; k < nb; ++k) {
+    a(k, 0) = 1.0;
+    a(k, 1) = xs[k];
+    b(k) = ys[k];
+    w(k) = ws[k];
+  }
+  const Matrix aw = w.cwiseSqrt().asDiagonal() * a;
+  const Vector bw = w.cwiseSqrt().asDiagonal() * b;
+  const Eigen::Matrix2d ata = aw.transpose() * aw;
+  const Eigen::Vector2d coef = ata.ldlt().solve(aw.transpose() * bw);
+  FitResult out;
+  FitReport& rep = out.report;
+  rep.method = "wls";
+  std::ostringstream msg;
+  msg << nb << " of " << opt.n_bins << " bins used up to " << dmax << " m;";
+  double beta;
+  if (coef(1) < 0) {
+    beta = -1.0 / coef(1);
+  } else {
+    beta = 1e2 * lik.diameter();  // no decay within the lags used: correlation length unresolved
+    rep.bounds_binding.emplace_back("beta");
+    msg << " residual correlation does not decay: beta set to 100 x the sample diameter;";
+  }
+  const double zeta2 = std::exp(coef(0));
+  const double r0 = e.squaredNorm() / m;  // r-hat(0): the residual power
+  double omega2 = r0 - zeta2;
+  if (omega2 < 0) {
+    omega2 = 0;
+    rep.bounds_binding.emplace_back("omega2");
+    msg << " residual power below zeta2: omega2 clipped to 0;";
+  }
+  out.params = ChannelParams{th(0), th(1), zeta2, beta, omega2};
+  rep.log_likelihood = lik.full(out.params);
+  rep.n_evaluations = 1;
+  rep.converged = true;
+  // Naive standard errors: OLS for the trend (ignoring residual correlation) and the
+  // weighted regression's for (ln zeta2, -1/beta), by the delta method.
+  const Eigen::Matrix2d ols = (lik.gamma().transpose() * lik.gamma()).inverse() * s2;
+  const Vector res = bw - aw * coef;
+  const double sig2 = nb > 2 ? res.squaredNorm() / (nb - 2) : kNaN;
+  const Eigen::Matrix2d creg = ata.inverse() * sig2;
+  rep.stderr_ << std::sqrt(ols(0, 0)), std::sqrt(ols(1, 1)), zeta2 * std::sqrt(creg(0, 0)),
+      coef(1) < 0 ? std::sqrt(creg(1, 1)) / (coef(1) * coef(1)) : kNaN, kNaN;
+  msg << " standard errors are naive (OLS trend, binned regression), omega2 has none";
+  rep.message = msg.str();
+  (void)s2;
+  return out;
+}
+
+}  // namespace commfield

@@ -1,0 +1,130 @@
+#include "commfield/likelihood.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Dense>
+
+#include "lapack.hpp"
+
+namespace commfield {
+
+namespace {
+constexpr double kLog2Pi = 1.8378770664093453;
+}
+
+Likelihood::Likelihood(PointsRef X, VectorRef y, const Base& base) {
+  base.validate();
+  const Eigen::Index m = X.rows();
+  if (y.size() != m) {
+    std::ostringstream s;
+    s << "X has " << m << " rows but y has " << y.size() << " values";
+    throw std::invalid_argument(s.str());
+  }
+  if (m < 3) {
+    std::ostringstream s;
+    s << "channel learning needs at least 3 samples, got " << m;
+    throw std::invalid_argument(s.str());
+  }
+  require_finite(X, "sample positions X");
+  require_finite(Eigen::Ref<const Eigen::MatrixXd>(y), "samples y");
+  y_ = y;
+  gamma_.resize(m, 2);
+  dist_.resize(m, m);
+  for (Eigen::Index i = 0; i < m; ++i) {
+    gamma_(i, 0) = 1.0;
+    gamma_(i, 1) = base.gamma2(X(i, 0), X(i, 1));
+  }
+  for (Eigen::Index j = 0; j < m; ++j)
+    for (Eigen::Index i = 0; i < m; ++i)
+      dist_(i, j) = std::hypot(X(i, 0) - X(j, 0), X(i, 1) - X(j, 1));
+  if (!(dist_.maxCoeff() > 0.0))
+    throw std::invalid_argument("all samples are at one position: the channel cannot be learned");
+  // The path-loss trend needs samples at two or more distances from the base.
+  const Eigen::Matrix2d g = gamma_.transpose() * gamma_;
+  const double spread = gamma_.col(1).maxCoeff() - gamma_.col(1).minCoeff();
+  if (!(spread > 1e-9) || !(std::abs(g.determinant()) > 0.0))
+    throw std::invalid_argument(
+        "all samples are at the same distance from the base: the path loss (K_PL, n_PL) "
+        "cannot be learned");
+}
+
+Eigen::Vector2d Likelihood::ols_trend(Vector* residuals) const {
+  const Eigen::Vector2d th = gamma_.colPivHouseholderQr().solve(y_);
+  if (residuals) *residuals = y_ - gamma_ * th;
+  return th;
+}
+
+double Likelihood::evaluate(double zeta2, double beta, double omega2,
+                            const Eigen::Vector2d* trend_in, Eigen::Vector2d* trend_out,
+                            Eigen::Vector3d* grad_cov, Eigen::Vector2d* grad_trend) const {
+  const Eigen::Index m = size();
+  Matrix r = (-dist_.array() / beta).exp().matrix();  // correlation
+  Matrix l = zeta2 * r;
+  l.diagonal().array() += omega2;
+  if (lapack::cholesky_lower(l) != 0) return -std::numeric_limits<double>::infinity();
+  const auto tri = l.triangularView<Eigen::Lower>();
+  const Matrix a = tri.solve(gamma_);  // whitened trend regressors
+  const Vector b = tri.solve(y_);
+  Eigen::Vector2d th;
+  if (trend_in) {
+    th = *trend_in;
+  } else {
+    th = (a.transpose() * a).ldlt().solve(a.transpose() * b);  // GLS
+  }
+  if (trend_out) *trend_out = th;
+  const Vector e = b - a * th;
+  const double logdet = 2.0 * l.diagonal().array().log().sum();
+  const double ll = -0.5 * (m * kLog2Pi + logdet + e.squaredNorm());
+  if (!grad_cov && !grad_trend) return ll;
+
+  const Vector alpha = l.triangularView<Eigen::Lower>().transpose().solve(e);  // U^{-1} r
+  if (grad_trend) *grad_trend = gamma_.transpose() * alpha;
+  if (grad_cov) {
+    // d ll / d theta_k = (alpha^T U_k alpha - tr(U^{-1} U_k)) / 2, U_k = dU / d theta_k.
+    lapack::inverse_from_cholesky_lower(l);  // lower triangle of U^{-1}
+    double tr_r = 0, tr_rd = 0, tr_i = 0, q_r = 0, q_rd = 0;
+#pragma omp parallel for reduction(+ : tr_r, tr_rd, tr_i, q_r, q_rd) schedule(static)
+    for (Eigen::Index j = 0; j < m; ++j) {
+      tr_i += l(j, j);
+      tr_r += l(j, j);  // r(j, j) = 1, dist = 0
+      q_r += alpha(j) * alpha(j);
+      for (Eigen::Index i = j + 1; i < m; ++i) {
+        const double rij = r(i, j), rdij = rij * dist_(i, j);
+        tr_r += 2.0 * l(i, j) * rij;
+        tr_rd += 2.0 * l(i, j) * rdij;
+        const double aa = 2.0 * alpha(i) * alpha(j);
+        q_r += aa * rij;
+        q_rd += aa * rdij;
+      }
+    }
+    // natural parameters: dU/dzeta2 = R, dU/dbeta = zeta2 R o D / beta^2, dU/domega2 = I
+    (*grad_cov)(0) = 0.5 * (q_r - tr_r);
+    (*grad_cov)(1) = 0.5 * zeta2 / (beta * beta) * (q_rd - tr_rd);
+    (*grad_cov)(2) = 0.5 * (alpha.squaredNorm() - tr_i);
+  }
+  return ll;
+}
+
+double Likelihood::profiled(const Eigen::Vector3d& theta, Eigen::Vector3d* grad,
+                            Eigen::Vector2d* trend) const {
+  const Eigen::Vector3d p = theta.array().exp();
+  const double ll = evaluate(p(0), p(1), p(2), nullptr, trend, grad, nullptr);
+  if (grad) *grad = grad->cwiseProduct(p);  // d/d ln x = x d/dx
+  return ll;
+}
+
+double Likelihood::full(const ChannelParams& p, Vector5* grad) const {
+  p.validate();
+  const Eigen::Vector2d th(p.K_PL, p.n_PL);
+  if (!grad) return evaluate(p.zeta2, p.beta, p.omega2, &th, nullptr, nullptr, nullptr);
+  Eigen::Vector3d gc;
+  Eigen::Vector2d gt;
+  const double ll = evaluate(p.zeta2, p.beta, p.omega2, &th, nullptr, &gc, &gt);
+  *grad << gt(0), gt(1), gc(0), gc(1), gc(2);
+  return ll;
+}
+
+}  // namespace commfield

@@ -1,0 +1,238 @@
+"""The true channel on a grid: path loss + shadowing + multipath (the paper's Sec. II-A).
+
+Shadowing is drawn exactly by circulant embedding: the exponential covariance on the
+grid is embedded in a periodic one on a larger torus whose FFT gives its eigenvalues;
+the padding grows until they are all non-negative, so the field's covariance on the
+grid is exactly ``zeta2 * exp(-h / beta)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import scipy.fft
+from numpy.typing import NDArray
+
+from . import _core
+from ._validation import as_points, as_xy, finite, positive
+from .grid import Grid
+
+__all__ = ["ChannelParams", "ChannelTruth", "simulate_channel", "shadowing_field", "path_loss"]
+
+
+@dataclass(frozen=True)
+class ChannelParams:
+    """Channel parameters: Upsilon(q) = K_PL - 10 n_PL log10 ||q - q_b|| + Upsilon_SH + Upsilon_MP.
+
+    Attributes
+    ----------
+    K_PL : float
+        Path-loss intercept (dB).
+    n_PL : float
+        Path-loss exponent.
+    zeta2 : float
+        Shadowing variance (dB^2), > 0.
+    beta : float
+        Shadowing decorrelation distance (m), > 0.
+    omega2 : float
+        Multipath variance (dB^2), >= 0.
+    """
+
+    K_PL: float = 60.0
+    n_PL: float = 2.0
+    zeta2: float = 20.0
+    beta: float = 50.0
+    omega2: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("K_PL", "n_PL"):
+            object.__setattr__(self, name, finite(getattr(self, name), name))
+        object.__setattr__(self, "zeta2", positive(self.zeta2, "zeta2"))
+        object.__setattr__(self, "beta", positive(self.beta, "beta"))
+        object.__setattr__(self, "omega2", positive(self.omega2, "omega2", allow_zero=True))
+
+    @classmethod
+    def paper(cls) -> ChannelParams:
+        """The paper's Sec. IV: K_PL = 60 dB, n_PL = 2, zeta2 = 20 dB^2, beta = 50 m, omega2 = 0."""
+        return cls()
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    def _to_core(self) -> _core.ChannelParams:
+        return _core.ChannelParams(self.K_PL, self.n_PL, self.zeta2, self.beta, self.omega2)
+
+    @classmethod
+    def _from_core(cls, p: _core.ChannelParams) -> ChannelParams:
+        return cls(p.K_PL, p.n_PL, p.zeta2, p.beta, p.omega2)
+
+
+def path_loss(
+    points: NDArray[np.float64], K_PL: float, n_PL: float, base: tuple[float, float], height: float
+) -> NDArray[np.float64]:
+    """K_PL - 10 n_PL log10 of the 3-D distance to the base antenna, in dB."""
+    d2 = (points[..., 0] - base[0]) ** 2 + (points[..., 1] - base[1]) ** 2 + height**2
+    return K_PL - 5.0 * n_PL * np.log10(d2)
+
+
+def _embedding_eigenvalues(
+    shape: tuple[int, int], cell: float, zeta2: float, beta: float, pad: int
+) -> NDArray[np.float64]:
+    m = [scipy.fft.next_fast_len(pad * n) for n in shape]
+    lag = [cell * np.minimum(np.arange(k), k - np.arange(k)) for k in m]
+    h = np.hypot(lag[0][:, None], lag[1][None, :])
+    return np.asarray(scipy.fft.fft2(zeta2 * np.exp(-h / beta)).real)
+
+
+def shadowing_field(
+    grid: Grid,
+    zeta2: float,
+    beta: float,
+    rng: np.random.Generator,
+    *,
+    max_padding: int = 16,
+) -> NDArray[np.float64]:
+    """One exact draw of a zero-mean Gaussian field with covariance ``zeta2 exp(-h / beta)``.
+
+    Circulant embedding: the padding factor doubles from 2 until the embedding's
+    eigenvalues are non-negative (to rounding); a ValueError if ``max_padding`` is not
+    enough.
+    """
+    zeta2 = positive(zeta2, "zeta2")
+    beta = positive(beta, "beta")
+    pad = 2
+    while True:
+        lam = _embedding_eigenvalues(grid.shape, grid.cell, zeta2, beta, pad)
+        if lam.min() >= -1e-10 * lam.max():
+            break
+        if pad * 2 > max_padding:
+            raise ValueError(
+                f"circulant embedding of the shadowing covariance (beta = {beta} m on a "
+                f"{grid.size[0]} x {grid.size[1]} m grid) is not non-negative definite even "
+                f"with {pad}x padding (minimum eigenvalue {lam.min():.3g}); raise max_padding "
+                f"(now {max_padding}) or use a smaller beta"
+            )
+        pad *= 2
+    lam = np.clip(lam, 0.0, None)
+    noise = rng.standard_normal(lam.shape) + 1j * rng.standard_normal(lam.shape)
+    field = scipy.fft.fft2(np.sqrt(lam / lam.size) * noise)
+    nx, ny = grid.shape
+    return np.ascontiguousarray(field.real[:nx, :ny])
+
+
+class ChannelTruth:
+    """A realisation of the true channel on a grid (returned by :func:`simulate_channel`).
+
+    Attributes
+    ----------
+    snr_db : ndarray, shape ``grid.shape``
+        Upsilon at each cell centre (dB).
+    path_loss_db, shadowing_db, multipath_db : ndarray
+        Its three components.
+    """
+
+    def __init__(
+        self,
+        grid: Grid,
+        params: ChannelParams,
+        base: tuple[float, float],
+        base_height: float,
+        path_loss_db: NDArray[np.float64],
+        shadowing_db: NDArray[np.float64],
+        multipath_db: NDArray[np.float64],
+    ) -> None:
+        self.grid = grid
+        self.params = params
+        self.base = base
+        self.base_height = base_height
+        self.path_loss_db = path_loss_db
+        self.shadowing_db = shadowing_db
+        self.multipath_db = multipath_db
+        self.snr_db = path_loss_db + shadowing_db + multipath_db
+
+    def connected(self, threshold: float) -> NDArray[np.bool_]:
+        """Cells where a packet gets through: Upsilon >= threshold (Eq. 2)."""
+        return self.snr_db >= finite(threshold, "threshold")
+
+    def at(self, points: Any) -> NDArray[np.float64]:
+        """True SNR (dB) at positions: the value of the cell containing each."""
+        ij = self.grid.cell_of(points)
+        return self.snr_db[ij[:, 0], ij[:, 1]]
+
+    def sample(
+        self,
+        fraction: float | None = None,
+        *,
+        n: int | None = None,
+        positions: Any = None,
+        seed: int | np.random.Generator | None = None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """SNR samples ``(X, y)``: at distinct random cells or at given positions.
+
+        Give exactly one of ``fraction`` (share of the cells, the paper: 0.005), ``n``
+        (number of cells) or ``positions`` (an ``(M, 2)`` array; each gets the value of
+        its cell). Random cells are drawn without replacement and sampled at their
+        centres.
+        """
+        given = [v is not None for v in (fraction, n, positions)]
+        if sum(given) != 1:
+            raise ValueError("give exactly one of fraction, n or positions")
+        if positions is not None:
+            X = as_points(positions, "positions")
+            return X, self.at(X)
+        total = self.grid.n_cells
+        if fraction is not None:
+            f = positive(fraction, "fraction")
+            if f > 1:
+                raise ValueError(f"fraction must be in (0, 1], got {fraction}")
+            count = max(1, int(round(f * total)))
+        else:
+            if not isinstance(n, (int, np.integer)) or not 1 <= n <= total:
+                raise ValueError(f"n must be an integer in [1, {total}], got {n!r}")
+            count = int(n)
+        rng = np.random.default_rng(seed)
+        flat = np.sort(rng.choice(total, size=count, replace=False))
+        X = self.grid.centers().reshape(-1, 2)[flat]
+        return X, self.snr_db.reshape(-1)[flat].copy()
+
+
+def simulate_channel(
+    grid: Grid,
+    params: ChannelParams,
+    base: Any = (10.0, 10.0),
+    base_height: float = 0.5,
+    seed: int | np.random.Generator | None = None,
+) -> ChannelTruth:
+    """Draw a true channel on ``grid``: path loss + exact shadowing + i.i.d. multipath.
+
+    Parameters
+    ----------
+    grid : Grid
+    params : ChannelParams
+    base : (float, float)
+        Fusion-center position (m).
+    base_height : float
+        Antenna height (m); the path-loss distance is the 3-D one, so never zero.
+    seed : int or numpy Generator
+        Fixes the draw bit for bit.
+    """
+    if not isinstance(grid, Grid):
+        raise ValueError(f"grid must be a commfield.Grid, got {type(grid).__name__}")
+    if not isinstance(params, ChannelParams):
+        raise ValueError(f"params must be a commfield.ChannelParams, got {type(params).__name__}")
+    b = as_xy(base, "base")
+    h = positive(base_height, "base_height", allow_zero=True)
+    if h == 0 and grid.contains(np.array([b]))[0]:
+        # Distance 0 at the base cell would put the path loss at infinity.
+        raise ValueError("base_height must be positive when the base lies inside the workspace")
+    rng = np.random.default_rng(seed)
+    pl = path_loss(grid.centers(), params.K_PL, params.n_PL, b, h)
+    sh = shadowing_field(grid, params.zeta2, params.beta, rng)
+    mp = (
+        np.sqrt(params.omega2) * rng.standard_normal(grid.shape)
+        if params.omega2 > 0
+        else np.zeros(grid.shape)
+    )
+    return ChannelTruth(grid, params, b, h, pl, sh, mp)
