@@ -77,9 +77,9 @@ if(COMMFIELD_TESTS)
 endif()
 
 # --- C++ benchmark (Google Benchmark) ---------------------------------------------------------
-if(COMMFIELD_BENCH)
+file(GLOB COMMFIELD_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+if(COMMFIELD_BENCH AND COMMFIELD_BENCH_SOURCES)
   find_package(benchmark REQUIRED)
-  file(GLOB COMMFIELD_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
   add_executable(commfield_bench ${COMMFIELD_BENCH_SOURCES})
   target_link_libraries(commfield_bench PRIVATE commfield_core benchmark::benchmark)
 endif()

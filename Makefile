@@ -28,12 +28,12 @@ $(DEPS): scripts/bootstrap.sh requirements-dev.txt
 
 # Editable install: Python sources are live, the compiled module is rebuilt when C++ changes.
 $(INSTALLED): $(DEPS) $(SOURCES)
-	$(PY) -m pip install -q --no-build-isolation --no-deps -e .
+	mkdir -p build && flock build/.lock $(PY) -m pip install -q --no-build-isolation --no-deps -e .
 	touch $@
 
 cpp-tests: $(DEPS)
-	$(VENV)/bin/cmake -S . -B $(CTEST_DIR) -G Ninja -DCOMMFIELD_TESTS=ON -DCOMMFIELD_BENCH=ON >/dev/null
-	$(VENV)/bin/cmake --build $(CTEST_DIR)
+	mkdir -p build && flock build/.lock-ctest bash -c '$(VENV)/bin/cmake -S . -B $(CTEST_DIR) -G Ninja \
+	  -DCOMMFIELD_TESTS=ON -DCOMMFIELD_BENCH=ON >/dev/null && $(VENV)/bin/cmake --build $(CTEST_DIR)'
 
 # AddressSanitizer + UBSan over the whole suite (C++ tests and the Python module).
 sanitize: $(DEPS)
