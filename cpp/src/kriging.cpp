@@ -1,5 +1,6 @@
 #include "commfield/kriging.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -9,9 +10,15 @@
 namespace commfield {
 
 namespace {
-constexpr Eigen::Index kBlock = 256;  // queries per block: M x 256 doubles stay in cache
 constexpr double kLn10 = 2.302585092994046;
 }  // namespace
+
+// Queries per block: large enough for an efficient multithreaded triangular product,
+// small enough that the M x block panel stays a few tens of MB.
+Eigen::Index Kriging::block_size() const {
+  return std::clamp<Eigen::Index>((Eigen::Index{1} << 22) / std::max<Eigen::Index>(1, size()), 64,
+                                  4096);
+}
 
 Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Base& base)
     : params_(params), base_(base) {
@@ -29,25 +36,29 @@ Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Ba
   x_ = X.col(0).array();
   y_ = X.col(1).array();
 
-  chol_.resize(m, m);
+  Matrix& chol = linv_;
+  chol.resize(m, m);
   for (Eigen::Index j = 0; j < m; ++j) {
     const Eigen::ArrayXd d = ((x_ - x_(j)).square() + (y_ - y_(j)).square()).sqrt();
-    chol_.col(j) = (params.zeta2 * (-d / params.beta).exp()).matrix();
-    chol_(j, j) += params.omega2;
+    chol.col(j) = (params.zeta2 * (-d / params.beta).exp()).matrix();
+    chol(j, j) += params.omega2;
   }
-  const int info = lapack::cholesky_lower(chol_);
+  const int info = lapack::cholesky_lower(chol);
   if (info != 0) {
     std::ostringstream s;
     s << "the sample covariance U is not positive definite (leading minor " << info
       << " of " << m << "); samples at (nearly) the same position need a nugget omega2 > 0";
     throw std::domain_error(s.str());
   }
-  chol_.triangularView<Eigen::StrictlyUpper>().setZero();
+  chol.triangularView<Eigen::StrictlyUpper>().setZero();
   Vector r(m);
   for (Eigen::Index i = 0; i < m; ++i)
     r(i) = y(i) - params.K_PL - params.n_PL * base.gamma2(x_(i), y_(i));
-  alpha_ = chol_.triangularView<Eigen::Lower>().solve(r);
-  chol_.triangularView<Eigen::Lower>().transpose().solveInPlace(alpha_);
+  alpha_ = chol.triangularView<Eigen::Lower>().solve(r);
+  chol.triangularView<Eigen::Lower>().transpose().solveInPlace(alpha_);
+  // Prediction multiplies by L^{-1} (a triangular product, faster than a solve).
+  if (lapack::triangular_inverse_lower(chol) != 0)
+    throw std::domain_error("the Cholesky factor of U is singular");
 }
 
 template <bool kGrad>
@@ -58,23 +69,29 @@ void Kriging::eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, double* 
   Matrix phi(m, nb);
   Matrix dist;
   if (kGrad) dist.resize(m, nb);
+  Vector kr(nb);
+#pragma omp parallel for schedule(static)
   for (Eigen::Index c = 0; c < nb; ++c) {
     const double qx = Q(k0 + c, 0), qy = Q(k0 + c, 1);
     const Eigen::ArrayXd d = ((x_ - qx).square() + (y_ - qy).square()).sqrt();
     phi.col(c) = (z2 * (-d / beta).exp()).matrix();
+    kr(c) = phi.col(c).dot(alpha_);  // Eq. (4): mean = gamma^T theta + phi^T alpha
     if (kGrad) dist.col(c) = d.matrix();
   }
-  // Eq. (4): mean = gamma^T theta + phi^T alpha
-  const Vector kr = phi.transpose() * alpha_;
-  Matrix v = phi;
-  chol_.triangularView<Eigen::Lower>().solveInPlace(v);  // V = L^{-1} phi
-  const Eigen::VectorXd quad = v.colwise().squaredNorm().transpose();
+  // V = L^{-1} phi gives the variance; the gradient also needs U^{-1} phi = L^{-T} V.
   Matrix w;
+  Eigen::VectorXd quad;
   if (kGrad) {
-    w = v;
-    chol_.triangularView<Eigen::Lower>().transpose().solveInPlace(w);  // U^{-1} phi
+    w = phi;
+    lapack::triangular_multiply_lower(linv_, w, false);
+    quad = w.colwise().squaredNorm().transpose();
+    lapack::triangular_multiply_lower(linv_, w, true);
+  } else {
+    lapack::triangular_multiply_lower(linv_, phi, false);
+    quad = phi.colwise().squaredNorm().transpose();
   }
   const double sill = z2 + params_.omega2;
+#pragma omp parallel for schedule(static)
   for (Eigen::Index c = 0; c < nb; ++c) {
     const Eigen::Index k = k0 + c;
     const double qx = Q(k, 0), qy = Q(k, 1);
@@ -114,13 +131,10 @@ Prediction Kriging::predict(PointsRef Q) const {
   require_finite(Q, "query positions");
   const Eigen::Index n = Q.rows();
   Prediction out{Vector(n), Vector(n)};
-  const Eigen::Index nblocks = (n + kBlock - 1) / kBlock;
-#pragma omp parallel for schedule(dynamic)
-  for (Eigen::Index b = 0; b < nblocks; ++b) {
-    const Eigen::Index k0 = b * kBlock;
-    eval_block<false>(Q, k0, std::min(kBlock, n - k0), out.mean.data(), out.var.data(), nullptr,
+  const Eigen::Index bs = block_size();
+  for (Eigen::Index k0 = 0; k0 < n; k0 += bs)
+    eval_block<false>(Q, k0, std::min(bs, n - k0), out.mean.data(), out.var.data(), nullptr,
                       nullptr, nullptr);
-  }
   return out;
 }
 
@@ -129,13 +143,10 @@ PredictionGrad Kriging::predict_grad(PointsRef Q) const {
   const Eigen::Index n = Q.rows();
   PredictionGrad out{Vector(n), Vector(n), Points(n, 2), Points(n, 2), BoolArray(n)};
   Points gvar(n, 2);
-  const Eigen::Index nblocks = (n + kBlock - 1) / kBlock;
-#pragma omp parallel for schedule(dynamic)
-  for (Eigen::Index b = 0; b < nblocks; ++b) {
-    const Eigen::Index k0 = b * kBlock;
-    eval_block<true>(Q, k0, std::min(kBlock, n - k0), out.mean.data(), out.std.data(),
+  const Eigen::Index bs = block_size();
+  for (Eigen::Index k0 = 0; k0 < n; k0 += bs)
+    eval_block<true>(Q, k0, std::min(bs, n - k0), out.mean.data(), out.std.data(),
                      &out.grad_mean, &gvar, &out.singular);
-  }
   for (Eigen::Index k = 0; k < n; ++k) {
     const double s = std::sqrt(out.std(k));  // out.std holds the variance until here
     out.std(k) = s;

@@ -5,7 +5,9 @@
 extern "C" {
 void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info);
 void dpotri_(const char* uplo, const int* n, double* a, const int* lda, int* info);
+void dtrtri_(const char* uplo, const char* diag, const int* n, double* a, const int* lda, int* info);
 }
+// dtrmm_ is declared by Eigen's BLAS interface (EIGEN_USE_BLAS).
 
 namespace commfield::lapack {
 
@@ -26,6 +28,23 @@ inline int inverse_from_cholesky_lower(Matrix& l) {
   const char uplo = 'L';
   dpotri_(&uplo, &n, l.data(), &n, &info);
   return info;
+}
+
+/// Inverse of a lower-triangular matrix in place (upper triangle untouched).
+inline int triangular_inverse_lower(Matrix& l) {
+  const int n = static_cast<int>(l.rows());
+  int info = 0;
+  const char uplo = 'L', diag = 'N';
+  dtrtri_(&uplo, &diag, &n, l.data(), &n, &info);
+  return info;
+}
+
+/// B <- op(L) B for a lower-triangular L (op = transpose if `transpose`); multithreaded BLAS.
+inline void triangular_multiply_lower(const Matrix& l, Matrix& b, bool transpose) {
+  const int m = static_cast<int>(b.rows()), n = static_cast<int>(b.cols());
+  const char side = 'L', uplo = 'L', trans = transpose ? 'T' : 'N', diag = 'N';
+  const double one = 1.0;
+  dtrmm_(&side, &uplo, &trans, &diag, &m, &n, &one, l.data(), &m, b.data(), &m);
 }
 
 }  // namespace commfield::lapack

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <nlopt.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -15,6 +16,7 @@ namespace {
 
 constexpr const char* kCovNames[3] = {"zeta2", "beta", "omega2"};
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr Eigen::Index kExploreSize = 400;  // samples used to explore the starting points
 
 struct Objective {
   explicit Objective(const Likelihood* l) : lik(l) {}
@@ -194,15 +196,36 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   }
   starts.resize(opt.n_starts);
 
-  Objective obj(&lik);
-  // Stage 1: a short local run from every start; stage 2: polish the best one.
+  // Stage 1: a short local run from every start, on a subsample when M is large (the
+  // likelihood surface's shape is set by the sampling density, not by M); stage 2: polish
+  // the best point on all the data.
+  const Eigen::Index m = lik.size();
+  std::unique_ptr<Likelihood> sub;
+  if (m > kExploreSize) {
+    const Eigen::Index stride = (m + kExploreSize - 1) / kExploreSize;
+    const Eigen::Index ms = (m + stride - 1) / stride;
+    Points xs(ms, 2);
+    Vector ys(ms);
+    for (Eigen::Index i = 0; i < ms; ++i) {
+      xs.row(i) = X.row(i * stride);
+      ys(i) = y(i * stride);
+    }
+    try {
+      sub = std::make_unique<Likelihood>(xs, ys, base);
+    } catch (const std::invalid_argument&) {
+      sub.reset();  // a degenerate subsample: explore on all the data
+    }
+  }
+  Objective explore(sub ? sub.get() : &lik);
   LocalResult best{Eigen::Vector3d::Zero(), -std::numeric_limits<double>::infinity(),
                    nlopt::FAILURE, true};
   for (const auto& s : starts) {
-    LocalResult r = local_opt(obj, nlopt::LD_LBFGS, clip(s, llo, lhi), llo, lhi,
+    LocalResult r = local_opt(explore, nlopt::LD_LBFGS, clip(s, llo, lhi), llo, lhi,
                               std::min(30, opt.max_evaluations), 1e-4);
     if (!r.failed && r.ll > best.ll) best = r;
   }
+  Objective obj(&lik);
+  if (sub && !best.failed) best.ll = lik.profiled(best.theta);
   std::string message;
   std::string optimizer = "LD_LBFGS";
   if (best.failed) {
@@ -238,7 +261,7 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   FitReport& rep = out.report;
   rep.method = "mle";
   rep.log_likelihood = ll;
-  rep.n_evaluations = obj.evaluations;
+  rep.n_evaluations = obj.evaluations + explore.evaluations;
   const double pg = projected_gradient_norm(g, best.theta, llo, lhi);
   rep.converged = pg <= 1e-3;
   std::vector<bool> fixed(5, false);
@@ -249,10 +272,11 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
       fixed[2 + k] = true;
     }
   }
-  std::ostringstream m;
-  m << optimizer << " from " << opt.n_starts << " starts; projected gradient " << pg << ";"
-    << message;
-  rep.message = m.str();
+  std::ostringstream msg;
+  msg << optimizer << " from " << opt.n_starts << " starts";
+  if (sub) msg << " (explored on " << sub->size() << " of " << lik.size() << " samples)";
+  msg << "; projected gradient " << pg << ";" << message;
+  rep.message = msg.str();
   std::string se_msg;
   rep.stderr_ = standard_errors(lik, out.params, fixed, &se_msg);
   rep.message += se_msg;

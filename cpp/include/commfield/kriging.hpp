@@ -53,12 +53,13 @@ class Kriging {
   template <bool kGrad>
   void eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, double* mean, double* var,
                   Points* gmean, Points* gvar, BoolArray* singular) const;
+  Eigen::Index block_size() const;
 
   ChannelParams params_;
   Base base_;
   Eigen::ArrayXd x_, y_;  // sample coordinates
   Vector alpha_;          // U^{-1} (Y - Gamma theta)
-  Matrix chol_;           // lower Cholesky factor of U
+  Matrix linv_;           // inverse of the lower Cholesky factor of U: U^{-1} = linv^T linv
 };
 
 /// @brief lambda-bar and its gradient from a mean, deviation and their gradients.
