@@ -11,6 +11,8 @@ namespace commfield {
 
 namespace {
 constexpr double kLn10 = 2.302585092994046;
+// Below this many sample-query pairs a parallel region costs more than it saves.
+constexpr Eigen::Index kParallelWork = Eigen::Index{1} << 18;
 }  // namespace
 
 // Queries per block: large enough for an efficient multithreaded triangular product,
@@ -36,6 +38,7 @@ Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Ba
   x_ = X.col(0).array();
   y_ = X.col(1).array();
 
+  const lapack::ScopedThreads threads(m < lapack::kSerialSize);
   Matrix& chol = linv_;
   chol.resize(m, m);
   for (Eigen::Index j = 0; j < m; ++j) {
@@ -70,7 +73,8 @@ void Kriging::eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, double* 
   Matrix dist;
   if (kGrad) dist.resize(m, nb);
   Vector kr(nb);
-#pragma omp parallel for schedule(static)
+  const bool parallel = m * nb >= kParallelWork;
+#pragma omp parallel for schedule(static) if (parallel)
   for (Eigen::Index c = 0; c < nb; ++c) {
     const double qx = Q(k0 + c, 0), qy = Q(k0 + c, 1);
     const Eigen::ArrayXd d = ((x_ - qx).square() + (y_ - qy).square()).sqrt();
@@ -91,7 +95,7 @@ void Kriging::eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, double* 
     quad = phi.colwise().squaredNorm().transpose();
   }
   const double sill = z2 + params_.omega2;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (parallel)
   for (Eigen::Index c = 0; c < nb; ++c) {
     const Eigen::Index k = k0 + c;
     const double qx = Q(k, 0), qy = Q(k, 1);
@@ -131,6 +135,7 @@ Prediction Kriging::predict(PointsRef Q) const {
   require_finite(Q, "query positions");
   const Eigen::Index n = Q.rows();
   Prediction out{Vector(n), Vector(n)};
+  const lapack::ScopedThreads threads(size() < lapack::kSerialSize / 4);
   const Eigen::Index bs = block_size();
   for (Eigen::Index k0 = 0; k0 < n; k0 += bs)
     eval_block<false>(Q, k0, std::min(bs, n - k0), out.mean.data(), out.var.data(), nullptr,
@@ -143,6 +148,7 @@ PredictionGrad Kriging::predict_grad(PointsRef Q) const {
   const Eigen::Index n = Q.rows();
   PredictionGrad out{Vector(n), Vector(n), Points(n, 2), Points(n, 2), BoolArray(n)};
   Points gvar(n, 2);
+  const lapack::ScopedThreads threads(size() < lapack::kSerialSize / 4);
   const Eigen::Index bs = block_size();
   for (Eigen::Index k0 = 0; k0 < n; k0 += bs)
     eval_block<true>(Q, k0, std::min(bs, n - k0), out.mean.data(), out.std.data(),

@@ -1,5 +1,7 @@
 #pragma once
 // Private: the two LAPACK routines the dense path needs (provided by OpenBLAS).
+#include <omp.h>
+
 #include "commfield/types.hpp"
 
 extern "C" {
@@ -10,6 +12,27 @@ void dtrtri_(const char* uplo, const char* diag, const int* n, double* a, const 
 // dtrmm_ is declared by Eigen's BLAS interface (EIGEN_USE_BLAS).
 
 namespace commfield::lapack {
+
+/// Limits the OpenMP (and so OpenBLAS) threads of the calling thread for a scope: small
+/// factorisations run faster on one thread than with threads woken for them.
+class ScopedThreads {
+ public:
+  explicit ScopedThreads(bool single) : saved_(omp_get_max_threads()), active_(single) {
+    if (active_) omp_set_num_threads(1);
+  }
+  ~ScopedThreads() {
+    if (active_) omp_set_num_threads(saved_);
+  }
+  ScopedThreads(const ScopedThreads&) = delete;
+  ScopedThreads& operator=(const ScopedThreads&) = delete;
+
+ private:
+  int saved_;
+  bool active_;
+};
+
+/// Matrices smaller than this are factorised on one thread.
+inline constexpr Eigen::Index kSerialSize = 500;
 
 /// Lower Cholesky factor in place (upper triangle left as is). Returns LAPACK's info:
 /// 0 on success, k > 0 if the leading minor of order k is not positive definite.

@@ -61,6 +61,7 @@ double Likelihood::evaluate(double zeta2, double beta, double omega2,
                             const Eigen::Vector2d* trend_in, Eigen::Vector2d* trend_out,
                             Eigen::Vector3d* grad_cov, Eigen::Vector2d* grad_trend) const {
   const Eigen::Index m = size();
+  const lapack::ScopedThreads threads(m < lapack::kSerialSize);
   Matrix r = (-dist_.array() / beta).exp().matrix();  // correlation
   Matrix l = zeta2 * r;
   l.diagonal().array() += omega2;
@@ -86,7 +87,8 @@ double Likelihood::evaluate(double zeta2, double beta, double omega2,
     // d ll / d theta_k = (alpha^T U_k alpha - tr(U^{-1} U_k)) / 2, U_k = dU / d theta_k.
     lapack::inverse_from_cholesky_lower(l);  // lower triangle of U^{-1}
     double tr_r = 0, tr_rd = 0, tr_i = 0, q_r = 0, q_rd = 0;
-#pragma omp parallel for reduction(+ : tr_r, tr_rd, tr_i, q_r, q_rd) schedule(static)
+    // Parallel only when the M^2/2 loop outweighs the cost of starting threads.
+#pragma omp parallel for reduction(+ : tr_r, tr_rd, tr_i, q_r, q_rd) schedule(static) if (m >= 1000)
     for (Eigen::Index j = 0; j < m; ++j) {
       tr_i += l(j, j);
       tr_r += l(j, j);  // r(j, j) = 1, dist = 0

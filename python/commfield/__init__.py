@@ -7,7 +7,14 @@ Ghaffarkhah & Mostofi that maps a field while keeping the links.
 
 from __future__ import annotations
 
-from . import _core
+import os
+
+# Idle OpenMP threads sleep instead of spinning: the core's parallel regions are large,
+# and spinning threads slow everything down when the cores are shared (tests, sweeps).
+# Read once, when the OpenMP runtime loads with the compiled module below.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from . import _core  # noqa: E402
 from .channel import ChannelParams, ChannelTruth, shadowing_field, simulate_channel
 from .grid import Grid
 from .model import BoundWarning, ChannelModel, FitReport, NuggetWarning

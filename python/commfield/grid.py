@@ -72,11 +72,11 @@ class Grid:
 
     def x(self) -> NDArray[np.float64]:
         """Cell-centre x coordinates, shape ``(nx,)``."""
-        return self.origin[0] + (np.arange(self.shape[0]) + 0.5) * self.cell
+        return self.origin[0] + (np.arange(self.shape[0], dtype=np.float64) + 0.5) * self.cell
 
     def y(self) -> NDArray[np.float64]:
         """Cell-centre y coordinates, shape ``(ny,)``."""
-        return self.origin[1] + (np.arange(self.shape[1]) + 0.5) * self.cell
+        return self.origin[1] + (np.arange(self.shape[1], dtype=np.float64) + 0.5) * self.cell
 
     def centers(self) -> NDArray[np.float64]:
         """Cell centres in metres, shape ``(nx, ny, 2)``."""

@@ -253,6 +253,8 @@ class ChannelModel:
     def log_likelihood(self, params: ChannelParams | None = None) -> float:
         """Gaussian log-likelihood of the conditioning samples at ``params`` (default: fitted)."""
         self._fitted()
+        if params is not None and not isinstance(params, ChannelParams):
+            raise ValueError(f"params must be a ChannelParams, got {type(params).__name__}")
         p = self.params_ if params is None else params
         lik = _core.Likelihood(self.X_, self.y_, self.base[0], self.base[1], self.base_height)
         return float(lik.full(p._to_core())[0])
