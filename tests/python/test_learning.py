@@ -1,0 +1,205 @@
+"""Channel learning: the MLE reaches the maximum, WLS works, and the learned model predicts
+the paper's connectivity map."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+import scipy.optimize
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+
+import commfield as cf
+from commfield import _core
+
+TOL = 1e-6  # absolute, in log-likelihood
+
+
+# -- the paper's scenario ---------------------------------------------------------------
+def test_paper_scenario_connectivity_and_coverage(paper_grid, paper_params, ref):
+    """Paper parameters, 200 samples (0.5 % of the cells), 10 fixed seeds: the predicted
+    connectivity map (lambda-bar >= 0.5) agrees with the true one on >= 93 % of the cells
+    (median) and the 95 % prediction intervals cover 90-99 % of the cells (median)."""
+    agreement, coverage = [], []
+    for seed in range(10):
+        truth = cf.simulate_channel(paper_grid, paper_params, ref.BASE, ref.BASE_HEIGHT, seed=1000 + seed)
+        X, y = truth.sample(fraction=0.005, seed=2000 + seed)
+        assert len(y) == 200
+        model, _ = ref.quiet(cf.ChannelModel(base=ref.BASE, base_height=ref.BASE_HEIGHT).fit, X, y)
+        lam = model.connectivity_grid(paper_grid, ref.THRESHOLD)
+        mean, std = model.predict_grid(paper_grid)
+        agreement.append(np.mean((lam >= 0.5) == truth.connected(ref.THRESHOLD)))
+        coverage.append(np.mean(np.abs(truth.snr_db - mean) <= 1.96 * std))
+    msg = f"agreement {np.round(agreement, 4)}, coverage {np.round(coverage, 4)}"
+    assert np.median(agreement) >= 0.93, msg
+    assert 0.90 <= np.median(coverage) <= 0.99, msg
+
+
+# -- the MLE finds the maximum ----------------------------------------------------------
+def sklearn_fit(X, y, box, ref):
+    """scikit-learn's own GP fit (its optimizer, restarts) on the OLS residuals, same box."""
+    th = ref.ols_trend(X, y)
+    r = y - ref.trend(X, *th)
+    s2, diam = r.var(), ref.distances(X).max()
+    kernel = ConstantKernel(s2, constant_value_bounds=tuple(box[0])) * Matern(
+        length_scale=0.1 * diam, length_scale_bounds=tuple(box[1]), nu=0.5
+    ) + WhiteKernel(0.1 * s2, noise_level_bounds=tuple(box[2]))
+    gpr = GaussianProcessRegressor(
+        kernel=kernel, alpha=0.0, normalize_y=False, n_restarts_optimizer=1, random_state=0
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)  # a parameter at its bound
+        gpr.fit(X, r)
+    k = gpr.kernel_
+    return np.log([k.k1.k1.constant_value, k.k1.k2.length_scale, k.k2.noise_level])
+
+
+def scipy_fit(X, y, box, ref):
+    """L-BFGS-B on an independent NumPy profiled likelihood, from several starts."""
+    nl = ref.NumpyProfiledLikelihood(X, y)
+    lo, hi = np.log(box[:, 0]), np.log(box[:, 1])
+    s2 = box[0, 0] / 1e-4
+    diam = box[1, 0] / 1e-3
+    starts = [
+        (s2, 0.2 * diam, 0.1 * s2),
+        (0.3 * s2, 0.05 * diam, 0.3 * s2),
+        (2.0 * s2, diam, 0.01 * s2),
+    ]
+
+    def f(theta):
+        try:
+            v, g, _ = nl.value_grad(theta)
+        except np.linalg.LinAlgError:
+            return 1e300, np.zeros(3)
+        return -v, -g
+
+    best = None
+    for s in starts:
+        t0 = np.clip(np.log(s), lo, hi)
+        res = scipy.optimize.minimize(
+            f, t0, jac=True, method="L-BFGS-B", bounds=list(zip(lo, hi)),
+            options=dict(ftol=1e-15, gtol=1e-9, maxiter=1000),
+        )
+        if best is None or res.fun < best.fun:
+            best = res
+    return best.x, -best.fun, nl
+
+
+@pytest.fixture(
+    scope="module",
+    params=[("paper", 200), ("paper", 500), ("nugget", 200)],
+    ids=lambda p: f"{p[0]}-M{p[1]}",
+)
+def dataset(request, paper_truth, paper_samples, nugget_truth, nugget_samples):
+    kind, m = request.param
+    if m == 200:
+        return kind, (paper_samples if kind == "paper" else nugget_samples)
+    truth = paper_truth if kind == "paper" else nugget_truth
+    return kind, truth.sample(n=m, seed=5)
+
+
+@pytest.fixture(scope="module")
+def mle(dataset, ref):
+    kind, (X, y) = dataset
+    model, cats = ref.quiet(cf.ChannelModel(base=ref.BASE, base_height=ref.BASE_HEIGHT).fit, X, y)
+    return model, cats
+
+
+def test_mle_beats_sklearn_and_scipy(dataset, mle, ref):
+    kind, (X, y) = dataset
+    model, _ = mle
+    lik = _core.Likelihood(X, y, ref.BASE[0], ref.BASE[1], ref.BASE_HEIGHT)
+    ours = model.report_.log_likelihood
+    assert np.isfinite(ours)
+    # The reported value is the likelihood at the fitted parameters (GLS trend included).
+    assert model.log_likelihood() == pytest.approx(ours, rel=1e-10)
+    p = model.params_
+    v, _, t = lik.profiled(np.log([p.zeta2, p.beta, p.omega2]))
+    assert v == pytest.approx(ours, rel=1e-10)
+    np.testing.assert_allclose(t, [p.K_PL, p.n_PL], rtol=1e-8)
+
+    box = ref.default_box(X, y)
+    assert box[0, 0] * (1 - 1e-9) <= p.zeta2 <= box[0, 1] * (1 + 1e-9)
+    assert box[1, 0] * (1 - 1e-9) <= p.beta <= box[1, 1] * (1 + 1e-9)
+    assert box[2, 0] * (1 - 1e-9) <= p.omega2 <= box[2, 1] * (1 + 1e-9)
+
+    with ref.reference_threads():
+        theta_sk = sklearn_fit(X, y, box, ref)
+        theta_sp, ll_sp, _ = scipy_fit(X, y, box, ref)
+    ll_sk = lik.profiled(theta_sk)[0]
+    assert lik.profiled(theta_sp)[0] == pytest.approx(ll_sp, rel=1e-10)  # same function
+    # The true covariance parameters (omega2 = 0 moved onto the box).
+    true = np.clip(np.log([20.0, 50.0, 2.0 if kind == "nugget" else box[2, 0]]),
+                   np.log(box[:, 0]), np.log(box[:, 1]))
+    ll_true = lik.profiled(true)[0]
+    msg = (f"ours {ours:.9f} at {[p.zeta2, p.beta, p.omega2]}, "
+           f"sklearn {ll_sk:.9f} at {np.exp(theta_sk)}, scipy {ll_sp:.9f} at {np.exp(theta_sp)}, "
+           f"truth {ll_true:.9f}")
+    assert ours >= ll_sk - TOL, msg
+    assert ours >= ll_sp - TOL, msg
+    assert ours >= ll_true - TOL, msg
+
+
+def test_mle_report(dataset, mle):
+    kind, (X, y) = dataset
+    model, cats = mle
+    rep = model.report_
+    assert rep.method == "mle"
+    assert rep.converged
+    assert rep.n_evaluations > 0
+    assert set(rep.stderr) == {"K_PL", "n_PL", "zeta2", "beta", "omega2"}
+    for name in ("K_PL", "n_PL", "zeta2", "beta"):
+        assert np.isfinite(rep.stderr[name]) and rep.stderr[name] > 0, rep
+    if kind == "paper":
+        # omega2 = 0 in truth: it ends on its lower bound, said by a warning and the report.
+        assert cf.BoundWarning in cats
+        assert "omega2" in rep.bounds_binding
+        assert np.isnan(rep.stderr["omega2"])
+    else:
+        assert cats == [] and rep.bounds_binding == ()
+        assert np.isfinite(rep.stderr["omega2"])
+        assert 0.5 < model.params_.omega2 < 8.0
+
+
+def test_wls(dataset, mle, ref):
+    kind, (X, y) = dataset
+    model, _ = ref.quiet(cf.ChannelModel(base=ref.BASE, base_height=ref.BASE_HEIGHT, method="wls").fit, X, y)
+    p = model.params_
+    assert all(np.isfinite(v) for v in p.to_dict().values())
+    assert p.zeta2 > 0 and p.beta > 0 and p.omega2 >= 0
+    rep = model.report_
+    assert rep.method == "wls" and np.isfinite(rep.log_likelihood) and rep.n_evaluations >= 1
+    assert isinstance(rep.bounds_binding, tuple) and isinstance(rep.message, str) and rep.message
+    assert set(rep.stderr) == {"K_PL", "n_PL", "zeta2", "beta", "omega2"}
+    # The trend is ordinary least squares.
+    np.testing.assert_allclose([p.K_PL, p.n_PL], ref.ols_trend(X, y), rtol=1e-9)
+    assert model.log_likelihood() == pytest.approx(rep.log_likelihood, rel=1e-10)
+    assert mle[0].report_.log_likelihood >= rep.log_likelihood - TOL
+
+
+def test_fit_is_deterministic(paper_samples, nugget_samples, ref):
+    for X, y in (paper_samples, nugget_samples):
+        for method in ("mle", "wls"):
+            a, _ = ref.quiet(cf.ChannelModel(method=method).fit, X, y)
+            b, _ = ref.quiet(cf.ChannelModel(method=method).fit, X, y)
+            assert a.params_ == b.params_
+            assert a.report_ == b.report_ or (
+                a.report_.log_likelihood == b.report_.log_likelihood
+                and a.report_.n_evaluations == b.report_.n_evaluations
+            )
+            Q = np.array([[50.0, 50.0], [90.0, 12.0]])
+            np.testing.assert_array_equal(a.predict(Q), b.predict(Q))
+
+
+def test_user_bounds_bind_with_a_warning(paper_samples, paper_fit, ref):
+    X, y = paper_samples
+    assert paper_fit.params_.beta < 20.0  # the unconstrained optimum
+    model = cf.ChannelModel(base=ref.BASE, base_height=ref.BASE_HEIGHT, bounds={"beta": (20.0, 200.0)})
+    with pytest.warns(cf.BoundWarning, match="beta"):
+        model.fit(X, y)
+    assert "beta" in model.report_.bounds_binding
+    assert model.params_.beta == pytest.approx(20.0, rel=1e-6)
+    assert model.report_.log_likelihood <= paper_fit.report_.log_likelihood + TOL
