@@ -1,0 +1,186 @@
+#pragma once
+/// @brief The mission kernel: N robots estimating a field for a fusion center over fading
+/// channels (the paper's Secs. II-III). It owns the fusion-center filter, the robots' local
+/// assessments, the robot-robot links, the controller and the motion of each mode, and runs
+/// step after step until an event that the driving strategy must decide on.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "commfield/control.hpp"
+#include "commfield/filter.hpp"
+#include "commfield/grid.hpp"
+#include "commfield/random.hpp"
+#include "commfield/sensing.hpp"
+
+namespace commfield {
+
+/// @brief Every parameter of a mission (metres, seconds, dB). validate() throws
+/// std::invalid_argument naming the first bad field and what it allows.
+struct MissionConfig {
+  int n_robots = 2;              ///< N >= 1
+  double dt = 0.1;               ///< step (s) > 0
+  std::int64_t n_steps = 1000;   ///< >= 1; the operation time is T = n_steps dt
+  double P0 = 1.0;               ///< initial error variance everywhere, > 0
+  double psi_alpha = 0.04;       ///< quartic Psi(d) = alpha (d^2 - dmax^2)^2, > 0
+  double psi_dmax = 5.0;         ///< sensing radius (m) > 0
+  std::vector<double> psi_table;   ///< if non-empty: Psi on d = 0..dmax, uniform, ends in 0
+  std::vector<double> dpsi_table;  ///< Psi' on the same distances
+  double Pbar = 0.01;            ///< Phi(P) = P^2 if P > Pbar else 0, > 0
+  double kappa1 = 0.5;           ///< mode-1 speed (m/s) > 0, Eq. (8)
+  double kappa2 = 5.0;           ///< mode-2 gain (1/s) > 0, Eq. (13)
+  double rho = 1e4;              ///< weight of grad(lambda_bar) in Eq. (9), >= 0
+  double eps1 = 1e-3;            ///< ||f|| < eps1 stalls mode 1, >= 0
+  double varsigma = 0.05;        ///< psi(d) = exp(-varsigma d) of Eq. (12) (1/m) > 0
+  double speed_limit = 0.0;      ///< mode-2 speed limit (m/s); <= 0: none
+  double arrive_tol = 0.25;      ///< mode 2 arrives when ||xi - q*|| < arrive_tol (m) > 0
+  bool mode2_exit_on_gradient = false;  ///< raise "gradient" in mode 2 once ||f|| >= eps1
+  int wait_check_steps = 10;     ///< a mode-3 robot raises "wait_check" every this many steps
+  std::string link_kind = "always";  ///< robot-robot links: always, never, disk, fading
+  double link_radius = 20.0;     ///< disk: linked iff distance <= link_radius (m) > 0
+  double link_K = 60.0;          ///< fading: K (dB)
+  double link_n = 2.0;           ///< fading: path-loss exponent >= 0
+  double link_sigma = 4.0;       ///< fading: std (dB) >= 0 of a fresh draw per pair and step
+  double link_threshold = 25.0;  ///< fading: linked iff K - 10 n log10 d + N(0, sigma^2) >= this
+  int record_every = 1;          ///< history sample period (steps) >= 1
+  std::uint64_t seed = 0;        ///< the one generator: observation noise and link draws
+
+  void validate() const;
+};
+
+/// @brief Robot modes of the switching strategy (Sec. III-B, Fig. 2).
+enum class Mode : int { Stopped = 0, Gradient = 1, GoTo = 2, Wait = 3 };
+
+/// @brief What a step can raise for the driving strategy.
+enum class EventKind { Stalled, Arrived, Gradient, WaitCheck, End };
+/// @brief "stalled", "arrived", "gradient", "wait_check", "end".
+const char* event_name(EventKind kind);
+
+struct Event {
+  int robot;  ///< robot index, -1 for "end"
+  EventKind kind;
+  bool operator==(const Event& o) const { return robot == o.robot && kind == o.kind; }
+};
+
+/// @brief Rows recorded every record_every steps, the first at t = 0. Arrays are flat and
+/// row-major: position (rows, N, 2), mode and delivered (rows, N).
+struct History {
+  int n_robots = 0;
+  std::vector<double> time;
+  std::vector<double> position;
+  std::vector<int> mode;
+  std::vector<std::uint8_t> delivered;  ///< the row's step delivered (t = 0: would deliver)
+  std::vector<double> mean_P;            ///< sum(P) / n_cells = Pi(t) / |W| (Fig. 5)
+  std::vector<double> mean_P_connected;  ///< mean of P over C; NaN if C is empty
+  std::size_t rows() const { return time.size(); }
+};
+
+/// @brief Robot positions and sensing of one mission, advanced step by step.
+///
+/// One step t -> t + dt, robots held at xi during the step:
+///  1. robot k delivers iff snr_db at its cell >= threshold (Eq. 2);
+///  2. robot-robot links are drawn (symmetric, diagonal true);
+///  3. fusion-center filter (Eq. 3) over each delivering robot's disk, robots in index order;
+///  4. local assessments (Eq. 10): P_l takes the disks of every delivering j in {l} and the
+///     robots linked to l, j in index order;
+///  5. controls with the P_l of this step, then motion by mode: 1 Eq. (8) (clipped to the
+///     workspace), 2 Eq. (13) exactly, 3 and 0 stay;
+///  6. t += dt; after step n_steps the event "end" (robot -1) and no more motion;
+///  7. every record_every steps a history row.
+class Mission {
+ public:
+  Mission(const Grid& grid, const MissionConfig& config);
+
+  /// @brief The true field s(q) (default 0).
+  void set_field(const GridMapRef& s);
+  /// @brief The true SNR map (dB) and threshold: a packet from a robot reaches the fusion
+  /// center iff snr_db at its cell >= threshold; C = {snr_db >= threshold}. Default: every
+  /// cell connected.
+  void set_snr(const GridMapRef& snr_db, double threshold);
+  /// @brief The planner's lambda_bar and its gradient at cell centres (default 1 and 0).
+  void set_connectivity(const GridMapRef& lambda_bar, const GridMapRef& grad_x,
+                        const GridMapRef& grad_y);
+  /// @brief Positions (N, 2) inside the workspace, modes (N) in 0..3, targets (N, 2) (used
+  /// in mode 2, where they must lie inside the workspace).
+  void set_robots(const PointsRef& positions, const Eigen::Ref<const Eigen::VectorXi>& modes,
+                  const PointsRef& targets);
+  /// @brief One robot's mode and target. A robot's wait-check count starts when it enters
+  /// mode 3.
+  void set_robot(int k, int mode, const Eigen::Vector2d& target);
+
+  double time() const { return static_cast<double>(step_) * cfg_.dt; }
+  std::int64_t step() const { return step_; }
+  const Points& positions() const { return pos_; }
+  Eigen::VectorXi modes() const;
+  const Points& targets() const { return target_; }
+  /// @brief Fusion-center variance P and estimate s_hat.
+  GridMap P() const { return fusion_.P(); }
+  GridMap s_hat() const { return fusion_.s_hat(); }
+  /// @brief Robot k's assessment P_k.
+  GridMap P_local(int k) const;
+  /// @brief Packets delivered to the fusion center per robot (one per step).
+  Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1> delivered_counts() const;
+
+  /// @brief Runs steps until one raises an event (the whole step runs for every robot, and
+  /// all of its events are returned, robots in index order, "end" last) or max_steps steps
+  /// ran (empty). After the end it runs nothing and returns {(-1, End)}.
+  std::vector<Event> advance(std::int64_t max_steps);
+  const History& history() const { return hist_; }
+
+  /// @brief The sums of Eq. (9) for robot k's P_k at an arbitrary point xi.
+  ControlTerms controller_terms(int k, const Eigen::Vector2d& xi) const;
+  /// @brief f of Eq. (9) at robot k's position.
+  Eigen::Vector2d control(int k) const;
+
+  struct LambdaAt {
+    Vector lam;   ///< (n)
+    Points grad;  ///< (n, 2)
+  };
+  /// @brief The interpolated lambda_bar and gradient the controller uses, at each point.
+  LambdaAt lambda_at(const PointsRef& points) const;
+
+  struct Destinations {
+    Points targets;   ///< (n, 2); a robot's own position where none was found
+    BoolArray found;  ///< (n)
+  };
+  /// @brief Eq. (12) for each listed robot, from its P_l and position.
+  Destinations destinations(const std::vector<int>& robots) const;
+
+  const Grid& grid() const { return grid_; }
+  const MissionConfig& config() const { return cfg_; }
+
+ private:
+  void check_robot(int k, const char* what) const;
+  void check_target(int k, int mode, double x, double y) const;
+  void set_mode(int k, int mode);
+  bool delivers(double x, double y) const;
+  void draw_links();
+  void step_once();
+  void record();
+  ControlTerms terms_at(int k, const Disk& disk) const;
+  Eigen::Vector2d f_at(int k, const Disk& disk) const;
+
+  Grid grid_;
+  MissionConfig cfg_;
+  Sensing sensing_;
+  int link_kind_ = 0;
+  Rng rng_;
+  FusionFilter fusion_;
+  std::vector<LocalAssessment> local_;
+  ConnectivityMap conn_;
+  GridMap field_;
+  std::vector<std::uint8_t> connected_;  // snr_db >= threshold, per cell
+
+  Points pos_, target_;
+  std::vector<int> mode_, wait_count_;
+  std::vector<std::int64_t> delivered_count_;
+  std::vector<std::uint8_t> delivered_, links_;
+  std::vector<Disk> disks_;
+  Disk probe_;
+  std::vector<Event> events_;
+  bool robots_set_ = false;
+  std::int64_t step_ = 0;
+  History hist_;
+};
+
+}  // namespace commfield

@@ -1,0 +1,120 @@
+#pragma once
+/// @brief The sensing model of the paper's Sec. II: Psi(d), the inverse variance of an
+/// observation taken at distance d (zero beyond the sensing radius d_max), its derivative
+/// Psi'(d), the exploration weight Phi of Eq. (9), and the cells of a sensing disk.
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "commfield/grid.hpp"
+
+namespace commfield {
+
+/// @brief Psi, pluggable: the paper's quartic, or a table of Psi and Psi' on d = 0..d_max.
+class Sensing {
+ public:
+  /// @brief Psi(d) = alpha (d^2 - dmax^2)^2 for d < dmax, else 0 (the paper's Sec. IV).
+  static Sensing quartic(double alpha, double dmax);
+  /// @brief Psi and Psi' given at m >= 2 equally spaced distances d_k = k dmax / (m - 1),
+  /// linearly interpolated, 0 for d >= dmax. psi must be finite and >= 0 with psi.back() = 0
+  /// (Psi(dmax) = 0, so that the controller's disk integrals are continuous in xi).
+  static Sensing table(double dmax, std::vector<double> psi, std::vector<double> dpsi);
+
+  bool is_quartic() const { return psi_.empty(); }
+  double dmax() const { return dmax_; }
+  double alpha() const { return alpha_; }
+  const std::vector<double>& psi_table() const { return psi_; }
+  const std::vector<double>& dpsi_table() const { return dpsi_; }
+
+  /// @brief Psi(d) (0 for d >= dmax).
+  double psi(double d) const;
+  /// @brief Psi'(d) (0 for d >= dmax).
+  double dpsi(double d) const;
+
+ private:
+  Sensing() = default;
+  double alpha_ = 0.0, dmax_ = 0.0;
+  std::vector<double> psi_, dpsi_;
+};
+
+/// @brief Phi(P) = P^2 if P > Pbar else 0 (Eq. 9).
+inline double phi(double P, double Pbar) { return P > Pbar ? P * P : 0.0; }
+
+/// @brief Psi evaluated from the squared distance d2 < dmax^2, for the per-cell loops. The
+/// quartic needs no square root: sqrt(Psi) = sqrt(alpha) (dmax^2 - d2) and
+/// Psi'(d) / d = 4 alpha (d2 - dmax^2).
+namespace psi_kernel {
+
+struct Quartic {
+  double alpha, r2, sqrt_alpha;
+  double psi(double d2) const {
+    const double u = d2 - r2;
+    return alpha * u * u;
+  }
+  double sqrt_psi(double d2) const { return sqrt_alpha * (r2 - d2); }
+  double dpsi_over_d(double d2) const { return 4.0 * alpha * (d2 - r2); }
+};
+
+struct Table {
+  const double* psi_t;
+  const double* dpsi_t;
+  int m;
+  double dmax;
+  double interp(const double* t, double d) const {
+    const double u = std::min(d, dmax) / dmax * (m - 1);
+    const int k = std::min(static_cast<int>(u), m - 2);
+    const double w = u - k;
+    return t[k] * (1.0 - w) + t[k + 1] * w;
+  }
+  double psi(double d2) const { return interp(psi_t, std::sqrt(d2)); }
+  double sqrt_psi(double d2) const { return std::sqrt(psi(d2)); }
+  // The cell at d = 0 has no direction; its term in Eq. (9) is zero.
+  double dpsi_over_d(double d2) const {
+    const double d = std::sqrt(d2);
+    return d > 0.0 ? interp(dpsi_t, d) / d : 0.0;
+  }
+};
+
+/// @brief Calls fn(kernel) with the kernel type matching s (one branch per call, not per cell).
+template <class Fn>
+decltype(auto) dispatch(const Sensing& s, Fn&& fn) {
+  if (s.is_quartic())
+    return fn(Quartic{s.alpha(), s.dmax() * s.dmax(), std::sqrt(s.alpha())});
+  return fn(Table{s.psi_table().data(), s.dpsi_table().data(),
+                  static_cast<int>(s.psi_table().size()), s.dmax()});
+}
+
+}  // namespace psi_kernel
+
+/// @brief Cells (i, j0..j1-1) of one row of a disk, with dx = cx(i) - x.
+struct DiskRow {
+  int i, j0, j1;
+  double dx;
+};
+
+/// @brief The cells whose centres lie strictly inside a disk of radius r around (x, y):
+/// dx^2 + dy^2 < r^2 with dx = cx(i) - x, dy = cy(j) - y (exactly the cells with Psi > 0 for
+/// r = dmax), stored row by row. Placing a disk allocates nothing once it has been placed
+/// at least once.
+class Disk {
+ public:
+  Disk() = default;
+  Disk(const Grid& g, double radius);
+
+  /// @brief Moves the disk's centre to (x, y) and recomputes its cells.
+  void place(const Grid& g, double x, double y);
+
+  double x() const { return x_; }
+  double y() const { return y_; }
+  double radius() const { return r_; }
+  double r2() const { return r2_; }
+  const std::vector<DiskRow>& rows() const { return rows_; }
+  long n_cells() const { return n_cells_; }
+
+ private:
+  double r_ = 0.0, r2_ = 0.0, x_ = 0.0, y_ = 0.0;
+  std::vector<DiskRow> rows_;
+  long n_cells_ = 0;
+};
+
+}  // namespace commfield

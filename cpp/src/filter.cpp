@@ -1,0 +1,118 @@
+#include "commfield/filter.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace commfield {
+
+namespace {
+void require_P0(double P0) {
+  if (!(P0 > 0.0) || !std::isfinite(P0)) {
+    std::ostringstream m;
+    m << "P0 must be a finite positive variance, got " << P0;
+    throw std::invalid_argument(m.str());
+  }
+}
+}  // namespace
+
+FusionFilter::FusionFilter(const Grid& g, double P0) : grid_(g) {
+  require_P0(P0);
+  info_ = GridMap::Constant(g.nx(), g.ny(), 1.0 / P0);
+  y_ = GridMap::Zero(g.nx(), g.ny());
+  region_ = GridMap::Ones(g.nx(), g.ny());
+  region_size_ = g.size();
+  // The sum of P0 over the grid, the same as the step-by-step sum of P from scratch.
+  const double p = 1.0 / info_(0, 0);
+  sum_P_ = 0.0;
+  for (long k = 0; k < g.size(); ++k) sum_P_ += p;
+  sum_P_region_ = sum_P_;
+}
+
+void FusionFilter::observe(const Sensing& sensing, const Disk& disk, double dt, const GridMap& s,
+                           Rng& rng) {
+  const long n = disk.n_cells();
+  if (n == 0) return;
+  if (static_cast<long>(normals_.size()) < n) normals_.resize(static_cast<std::size_t>(n));
+  rng.fill_normal(normals_.data(), static_cast<std::size_t>(n));
+  const double sqrt_dt = std::sqrt(dt);
+  const double y0 = grid_.y0(), h = grid_.cell(), yc = disk.y();
+  const long ny = grid_.ny();
+  double dsum = 0.0, dsum_region = 0.0;
+  psi_kernel::dispatch(sensing, [&](const auto& k) {
+    const double* v = normals_.data();
+    for (const DiskRow& r : disk.rows()) {
+      const double dx2 = r.dx * r.dx;
+      const long base = r.i * ny;
+      double* I = info_.data() + base;
+      double* Y = y_.data() + base;
+      const double* S = s.data() + base;
+      const double* M = region_.data() + base;
+      for (int j = r.j0; j < r.j1; ++j, ++v) {
+        const double dy = (y0 + (j + 0.5) * h) - yc;
+        const double d2 = dx2 + dy * dy;
+        const double w = k.psi(d2) * dt;
+        // w z = w s + w v with v ~ N(0, 1/w): w v = sqrt(w) N(0, 1).
+        const double sw = k.sqrt_psi(d2) * sqrt_dt;
+        const double i_old = I[j];
+        const double i_new = i_old + w;
+        Y[j] += w * S[j] + sw * (*v);
+        I[j] = i_new;
+        const double dP = 1.0 / i_new - 1.0 / i_old;
+        dsum += dP;
+        dsum_region += M[j] * dP;
+      }
+    }
+    return 0;
+  });
+  sum_P_ += dsum;
+  sum_P_region_ += dsum_region;
+}
+
+void FusionFilter::set_region(const std::vector<std::uint8_t>& mask) {
+  if (static_cast<long>(mask.size()) != grid_.size()) {
+    std::ostringstream m;
+    m << "region mask must have one entry per cell (" << grid_.size() << "), got " << mask.size();
+    throw std::invalid_argument(m.str());
+  }
+  region_size_ = 0;
+  sum_P_region_ = 0.0;
+  double* R = region_.data();
+  const double* I = info_.data();
+  for (long q = 0; q < grid_.size(); ++q) {
+    R[q] = mask[static_cast<std::size_t>(q)] ? 1.0 : 0.0;
+    if (mask[static_cast<std::size_t>(q)]) {
+      ++region_size_;
+      sum_P_region_ += 1.0 / I[q];
+    }
+  }
+}
+
+GridMap FusionFilter::P() const { return info_.cwiseInverse(); }
+
+GridMap FusionFilter::s_hat() const { return y_.cwiseQuotient(info_); }
+
+LocalAssessment::LocalAssessment(const Grid& g, double P0) : grid_(g) {
+  require_P0(P0);
+  info_ = GridMap::Constant(g.nx(), g.ny(), 1.0 / P0);
+}
+
+void LocalAssessment::observe(const Sensing& sensing, const Disk& disk, double dt) {
+  const double y0 = grid_.y0(), h = grid_.cell(), yc = disk.y();
+  const long ny = grid_.ny();
+  psi_kernel::dispatch(sensing, [&](const auto& k) {
+    for (const DiskRow& r : disk.rows()) {
+      const double dx2 = r.dx * r.dx;
+      double* I = info_.data() + r.i * ny;
+      for (int j = r.j0; j < r.j1; ++j) {
+        const double dy = (y0 + (j + 0.5) * h) - yc;
+        I[j] += k.psi(dx2 + dy * dy) * dt;
+      }
+    }
+    return 0;
+  });
+}
+
+GridMap LocalAssessment::P() const { return info_.cwiseInverse(); }
+
+}  // namespace commfield
