@@ -1,5 +1,316 @@
+// commfield._core.Mission and MissionConfig: argument unpacking and shape checks only.
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <cstring>
+#include <sstream>
+#include <string>
+
+#include "commfield/mission.hpp"
 
 namespace py = pybind11;
+using namespace commfield;
 
-void register_mission(py::module_& /*m*/) {}
+namespace {
+
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+std::string shape_of(const py::array& a) {
+  std::ostringstream s;
+  s << "(";
+  for (py::ssize_t d = 0; d < a.ndim(); ++d) s << (d ? ", " : "") << a.shape(d);
+  s << (a.ndim() == 1 ? ",)" : ")");
+  return s.str();
+}
+
+DoubleArray as_doubles(const py::handle& obj, const char* name) {
+  DoubleArray a = DoubleArray::ensure(obj);
+  if (!a) {
+    PyErr_Clear();
+    throw py::type_error(std::string(name) + " must be an array-like of numbers");
+  }
+  return a;
+}
+
+// A grid map: any array-like of shape (nx, ny), viewed without a copy when already a
+// C-ordered float64 array.
+Eigen::Map<const GridMap> grid_map(const DoubleArray& a, const Grid& g, const char* name) {
+  if (a.ndim() != 2 || a.shape(0) != g.nx() || a.shape(1) != g.ny()) {
+    std::ostringstream s;
+    s << name << " must have the grid's shape (" << g.nx() << ", " << g.ny() << "), got "
+      << shape_of(a);
+    throw py::value_error(s.str());
+  }
+  return Eigen::Map<const GridMap>(a.data(), g.nx(), g.ny());
+}
+
+// Points: shape (n, 2); with one_ok also a single point of shape (2,).
+Eigen::Map<const Points> points(const DoubleArray& a, const char* name, bool one_ok) {
+  if (a.ndim() == 2 && a.shape(1) == 2) return Eigen::Map<const Points>(a.data(), a.shape(0), 2);
+  if (one_ok && a.ndim() == 1 && a.shape(0) == 2) return Eigen::Map<const Points>(a.data(), 1, 2);
+  throw py::value_error(std::string(name) + " must have shape (n, 2)" +
+                        (one_ok ? " or (2,)" : "") + ", got " + shape_of(a));
+}
+
+Eigen::Vector2d point(const py::handle& obj, const char* name) {
+  const DoubleArray a = as_doubles(obj, name);
+  if (a.size() != 2 || a.ndim() > 2 || (a.ndim() == 2 && a.shape(0) != 1))
+    throw py::value_error(std::string(name) + " must be one point (x, y) of shape (2,), got " +
+                          shape_of(a));
+  return Eigen::Vector2d(a.data()[0], a.data()[1]);
+}
+
+// Modes: integers (an integral float array is accepted), shape (n,).
+Eigen::VectorXi int_modes(const py::handle& obj) {
+  py::array raw = py::array::ensure(obj);
+  if (!raw) {
+    PyErr_Clear();
+    throw py::type_error("modes must be an array-like of integers 0..3");
+  }
+  if (raw.ndim() != 1) throw py::value_error("modes must have shape (n,), got " + shape_of(raw));
+  const char kind = raw.dtype().kind();
+  if (kind != 'i' && kind != 'u' && kind != 'b' && kind != 'f')
+    throw py::type_error("modes must be integers 0..3");
+  const DoubleArray a = as_doubles(raw, "modes");
+  Eigen::VectorXi m(a.shape(0));
+  for (py::ssize_t k = 0; k < a.shape(0); ++k) {
+    const double v = a.data()[k];
+    if (!(v >= -1e9 && v <= 1e9) || v != std::floor(v)) {
+      std::ostringstream s;
+      s << "mode of robot " << k << " must be an integer 0..3, got " << v;
+      throw py::value_error(s.str());
+    }
+    m(k) = static_cast<int>(v);
+  }
+  return m;
+}
+
+py::array_t<std::int64_t> int64_array(const Eigen::VectorXi& v) {
+  py::array_t<std::int64_t> out(v.size());
+  auto* p = out.mutable_data();
+  for (Eigen::Index k = 0; k < v.size(); ++k) p[k] = v(k);
+  return out;
+}
+
+const Grid& unwrap_grid(const py::object& grid) {
+  if (py::isinstance<Grid>(grid)) return grid.cast<const Grid&>();
+  if (py::hasattr(grid, "_core") && py::isinstance<Grid>(grid.attr("_core")))
+    return grid.attr("_core").cast<const Grid&>();
+  throw py::type_error("grid must be a commfield.Grid or a commfield._core.Grid");
+}
+
+const char* const kConfigFields[] = {
+    "n_robots", "dt", "n_steps", "P0", "psi_alpha", "psi_dmax", "psi_table", "dpsi_table",
+    "Pbar", "kappa1", "kappa2", "rho", "eps1", "varsigma", "speed_limit", "arrive_tol",
+    "mode2_exit_on_gradient", "wait_check_steps", "link_kind", "link_radius", "link_K",
+    "link_n", "link_sigma", "link_threshold", "record_every", "seed"};
+
+}  // namespace
+
+void register_mission(py::module_& m) {
+  py::class_<MissionConfig> cfg(m, "MissionConfig",
+                                "Every parameter of a mission kernel (m, s, dB); "
+                                "MissionConfig(**fields), validate() raises ValueError naming "
+                                "a bad field");
+  cfg.def(py::init([](const py::kwargs& kw) {
+            py::object o = py::cast(MissionConfig{});
+            for (auto item : kw) {
+              const std::string key = py::str(item.first);
+              bool known = false;
+              for (const char* f : kConfigFields) known = known || key == f;
+              if (!known) {
+                std::string all;
+                for (const char* f : kConfigFields) all += (all.empty() ? "" : ", ") + std::string(f);
+                throw py::type_error("MissionConfig has no field '" + key + "'; fields: " + all);
+              }
+              o.attr(key.c_str()) = item.second;
+            }
+            return o.cast<MissionConfig>();
+          }))
+      .def_readwrite("n_robots", &MissionConfig::n_robots, "number of robots N >= 1")
+      .def_readwrite("dt", &MissionConfig::dt, "step (s) > 0")
+      .def_readwrite("n_steps", &MissionConfig::n_steps, "steps >= 1; T = n_steps * dt")
+      .def_readwrite("P0", &MissionConfig::P0, "initial error variance > 0")
+      .def_readwrite("psi_alpha", &MissionConfig::psi_alpha, "quartic Psi's alpha > 0")
+      .def_readwrite("psi_dmax", &MissionConfig::psi_dmax, "sensing radius (m) > 0")
+      .def_readwrite("psi_table", &MissionConfig::psi_table,
+                     "Psi on d = 0..dmax, uniform (replaces the quartic when non-empty)")
+      .def_readwrite("dpsi_table", &MissionConfig::dpsi_table, "Psi' on the same distances")
+      .def_readwrite("Pbar", &MissionConfig::Pbar, "Phi's threshold > 0")
+      .def_readwrite("kappa1", &MissionConfig::kappa1, "mode-1 speed (m/s) > 0")
+      .def_readwrite("kappa2", &MissionConfig::kappa2, "mode-2 gain (1/s) > 0")
+      .def_readwrite("rho", &MissionConfig::rho, "weight of grad(lambda_bar) >= 0")
+      .def_readwrite("eps1", &MissionConfig::eps1, "stall threshold on ||f|| >= 0")
+      .def_readwrite("varsigma", &MissionConfig::varsigma, "Eq. (12) distance weight (1/m) > 0")
+      .def_readwrite("speed_limit", &MissionConfig::speed_limit, "mode-2 speed limit (m/s), <= 0: none")
+      .def_readwrite("arrive_tol", &MissionConfig::arrive_tol, "mode-2 arrival distance (m) > 0")
+      .def_readwrite("mode2_exit_on_gradient", &MissionConfig::mode2_exit_on_gradient,
+                     "raise 'gradient' in mode 2 once ||f|| >= eps1 (the paper's literal rule)")
+      .def_readwrite("wait_check_steps", &MissionConfig::wait_check_steps,
+                     "'wait_check' period in mode 3 (steps) >= 1")
+      .def_readwrite("link_kind", &MissionConfig::link_kind,
+                     "robot-robot links: 'always', 'never', 'disk', 'fading'")
+      .def_readwrite("link_radius", &MissionConfig::link_radius, "disk link radius (m) > 0")
+      .def_readwrite("link_K", &MissionConfig::link_K, "fading link K (dB)")
+      .def_readwrite("link_n", &MissionConfig::link_n, "fading link path-loss exponent >= 0")
+      .def_readwrite("link_sigma", &MissionConfig::link_sigma, "fading draw std (dB) >= 0")
+      .def_readwrite("link_threshold", &MissionConfig::link_threshold, "fading link threshold (dB)")
+      .def_readwrite("record_every", &MissionConfig::record_every, "history period (steps) >= 1")
+      .def_readwrite("seed", &MissionConfig::seed, "seed of the one generator (uint64)")
+      .def("validate", &MissionConfig::validate, "Raise ValueError naming the first bad field")
+      .def("__repr__", [](const py::object& self) {
+        std::string s = "MissionConfig(";
+        bool first = true;
+        for (const char* f : kConfigFields) {
+          s += (first ? "" : ", ") + std::string(f) + "=" + std::string(py::repr(self.attr(f)));
+          first = false;
+        }
+        return s + ")";
+      });
+  cfg.attr("fields") = [] {
+    py::tuple t(std::size(kConfigFields));
+    for (std::size_t k = 0; k < std::size(kConfigFields); ++k) t[k] = py::str(kConfigFields[k]);
+    return t;
+  }();
+
+  py::class_<Mission>(m, "Mission",
+                      "The mission kernel: fusion-center filter, local assessments, links, "
+                      "controller and motion, advanced until an event")
+      .def(py::init([](const py::object& grid, const MissionConfig& c) {
+             return Mission(unwrap_grid(grid), c);
+           }),
+           py::arg("grid"), py::arg("config"))
+      .def_property_readonly("grid", &Mission::grid)
+      .def_property_readonly("config", &Mission::config)
+      .def(
+          "set_field",
+          [](Mission& self, const py::object& s) {
+            const DoubleArray a = as_doubles(s, "s");
+            self.set_field(grid_map(a, self.grid(), "s"));
+          },
+          py::arg("s"), "The true field s(q), (nx, ny)")
+      .def(
+          "set_snr",
+          [](Mission& self, const py::object& snr, double threshold) {
+            const DoubleArray a = as_doubles(snr, "snr_db");
+            self.set_snr(grid_map(a, self.grid(), "snr_db"), threshold);
+          },
+          py::arg("snr_db"), py::arg("threshold"),
+          "True SNR map (dB), (nx, ny); delivered iff snr_db at the robot's cell >= threshold")
+      .def(
+          "set_connectivity",
+          [](Mission& self, const py::object& lam, const py::object& gx, const py::object& gy) {
+            const DoubleArray a = as_doubles(lam, "lambda_bar"), b = as_doubles(gx, "grad_x"),
+                              c = as_doubles(gy, "grad_y");
+            self.set_connectivity(grid_map(a, self.grid(), "lambda_bar"),
+                                  grid_map(b, self.grid(), "grad_x"),
+                                  grid_map(c, self.grid(), "grad_y"));
+          },
+          py::arg("lambda_bar"), py::arg("grad_x"), py::arg("grad_y"),
+          "The planner's lambda_bar and its gradient at cell centres, each (nx, ny)")
+      .def(
+          "set_robots",
+          [](Mission& self, const py::object& pos, const py::object& modes,
+             const py::object& targets) {
+            const DoubleArray p = as_doubles(pos, "positions"), t = as_doubles(targets, "targets");
+            const Eigen::VectorXi md = int_modes(modes);
+            self.set_robots(points(p, "positions", false), md, points(t, "targets", false));
+          },
+          py::arg("positions"), py::arg("modes"), py::arg("targets"),
+          "Positions (N, 2), modes (N,) in 0..3, targets (N, 2)")
+      .def(
+          "set_robot",
+          [](Mission& self, int k, int mode, const py::object& target) {
+            self.set_robot(k, mode, point(target, "target"));
+          },
+          py::arg("k"), py::arg("mode"), py::arg("target"), "One robot's mode and target (2,)")
+      .def("time", &Mission::time)
+      .def("step", &Mission::step)
+      .def("positions", [](const Mission& self) { return Points(self.positions()); })
+      .def("modes", [](const Mission& self) { return int64_array(self.modes()); })
+      .def("targets", [](const Mission& self) { return Points(self.targets()); })
+      .def("P", &Mission::P, "Fusion-center error variance, (nx, ny)")
+      .def("s_hat", &Mission::s_hat, "Fusion-center estimate, (nx, ny)")
+      .def("P_local", &Mission::P_local, py::arg("k"), "Robot k's assessment P_k, (nx, ny)")
+      .def("delivered_counts", [](const Mission& self) {
+        const auto c = self.delivered_counts();
+        py::array_t<std::int64_t> out(c.size());
+        std::memcpy(out.mutable_data(), c.data(), sizeof(std::int64_t) * static_cast<std::size_t>(c.size()));
+        return out;
+      })
+      .def(
+          "advance",
+          [](Mission& self, std::int64_t max_steps) {
+            std::vector<Event> ev;
+            {
+              py::gil_scoped_release nogil;
+              ev = self.advance(max_steps);
+            }
+            py::list out;
+            for (const Event& e : ev) out.append(py::make_tuple(e.robot, event_name(e.kind)));
+            return out;
+          },
+          py::arg("max_steps"),
+          "Run steps until one raises events (returned as [(robot, kind)], kind in 'stalled', "
+          "'arrived', 'gradient', 'wait_check', 'end'; robot -1 for 'end') or max_steps ran ([])")
+      .def("history", [](const Mission& self) {
+        const History& h = self.history();
+        const auto T = static_cast<py::ssize_t>(h.rows());
+        const py::ssize_t N = h.n_robots;
+        py::array_t<double> time(T), pos({T, N, py::ssize_t{2}}), mean_P(T), mean_C(T);
+        py::array_t<std::int64_t> mode({T, N});
+        py::array_t<bool> delivered({T, N});
+        std::memcpy(time.mutable_data(), h.time.data(), sizeof(double) * h.time.size());
+        std::memcpy(pos.mutable_data(), h.position.data(), sizeof(double) * h.position.size());
+        std::memcpy(mean_P.mutable_data(), h.mean_P.data(), sizeof(double) * h.mean_P.size());
+        std::memcpy(mean_C.mutable_data(), h.mean_P_connected.data(),
+                    sizeof(double) * h.mean_P_connected.size());
+        auto* mp = mode.mutable_data();
+        for (std::size_t k = 0; k < h.mode.size(); ++k) mp[k] = h.mode[k];
+        auto* dp = delivered.mutable_data();
+        for (std::size_t k = 0; k < h.delivered.size(); ++k) dp[k] = h.delivered[k] != 0;
+        py::dict d;
+        d["time"] = time;
+        d["position"] = pos;
+        d["mode"] = mode;
+        d["delivered"] = delivered;
+        d["mean_P"] = mean_P;
+        d["mean_P_connected"] = mean_C;
+        return d;
+      }, "time (T,), position (T, N, 2), mode (T, N), delivered (T, N), mean_P (T,), "
+         "mean_P_connected (T,)")
+      .def(
+          "controller_terms",
+          [](const Mission& self, int k, const py::object& xi) {
+            const ControlTerms t = self.controller_terms(k, point(xi, "xi"));
+            return py::make_tuple(t.A, Eigen::Vector2d(t.B));
+          },
+          py::arg("k"), py::arg("xi"), "(A, B (2,)): the disk sums of Eq. (9) for P_k at xi")
+      .def(
+          "control", [](const Mission& self, int k) { return Eigen::Vector2d(self.control(k)); },
+          py::arg("k"), "f of Eq. (9) at robot k's position, (2,)")
+      .def(
+          "lambda_at",
+          [](const Mission& self, const py::object& pts) {
+            const DoubleArray a = as_doubles(pts, "points");
+            const auto r = self.lambda_at(points(a, "points", true));
+            return py::make_tuple(r.lam, r.grad);
+          },
+          py::arg("points"), "(lam (n,), grad (n, 2)): interpolated lambda_bar and gradient")
+      .def(
+          "destinations",
+          [](const Mission& self, const std::vector<int>& robots) {
+            Mission::Destinations d;
+            {
+              py::gil_scoped_release nogil;
+              d = self.destinations(robots);
+            }
+            return py::make_tuple(d.targets, d.found);
+          },
+          py::arg("robots"),
+          "(targets (n, 2), found (n,)): Eq. (12) for each listed robot; found is False (and "
+          "the target the robot's position) when no cell has P_l > Pbar");
+}

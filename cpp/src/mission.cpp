@@ -379,7 +379,8 @@ void Mission::step_once() {
       case Mode::Gradient: {  // Eq. (8)
         const Eigen::Vector2d f = f_at(k, disks_[kk]);
         const double norm = std::sqrt(f.x() * f.x() + f.y() * f.y());
-        if (norm < cfg_.eps1) {
+        // f = 0 has no direction: a stall even with eps1 = 0.
+        if (norm < cfg_.eps1 || !(norm > 0.0)) {
           events_.push_back({k, EventKind::Stalled});
         } else {
           const double s = dt * cfg_.kappa1 / norm;

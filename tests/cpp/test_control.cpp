@@ -1,0 +1,256 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "commfield/control.hpp"
+#include "commfield/filter.hpp"
+
+using namespace commfield;
+
+namespace {
+
+// A local assessment with structure: observations from a few disks off the test points.
+LocalAssessment structured_assessment(const Grid& g, const Sensing& s) {
+  LocalAssessment a(g, 1.0);
+  Disk d(g, s.dmax());
+  const double spots[][2] = {{8.0, 9.0}, {12.5, 7.0}, {10.0, 13.5}, {6.0, 14.0}};
+  int n = 1;
+  for (const auto& p : spots) {
+    d.place(g, p[0], p[1]);
+    for (int k = 0; k < n; ++k) a.observe(s, d, 0.05);
+    n += 2;
+  }
+  return a;
+}
+
+ControlTerms terms(const Grid& g, const Sensing& s, const GridMap& info, double Pbar,
+                   const Eigen::Vector2d& xi) {
+  Disk d(g, s.dmax());
+  d.place(g, xi.x(), xi.y());
+  return controller_terms(g, s, d, info, Pbar);
+}
+
+Sensing fine_table(double alpha, double dmax, int m) {
+  std::vector<double> p(static_cast<std::size_t>(m)), dp(static_cast<std::size_t>(m));
+  for (int k = 0; k < m; ++k) {
+    const double d = dmax * k / (m - 1);
+    p[static_cast<std::size_t>(k)] = alpha * std::pow(d * d - dmax * dmax, 2);
+    dp[static_cast<std::size_t>(k)] = 4.0 * alpha * d * (d * d - dmax * dmax);
+  }
+  p.back() = 0.0;
+  return Sensing::table(dmax, p, dp);
+}
+
+}  // namespace
+
+TEST(Control, BIsTheGradientOfA) {
+  const Grid g(0.0, 0.0, 0.5, 44, 44);
+  const Sensing quartic = Sensing::quartic(0.04, 5.0);
+  const Sensing table = fine_table(0.04, 5.0, 4001);
+  for (const Sensing* s : {&quartic, &table}) {
+    const LocalAssessment a = structured_assessment(g, *s);
+    // Quartic: B is the exact gradient of the discretised A; the table's Psi' is tabulated
+    // separately from Psi, so there only to the table's resolution.
+    const double rtol = s->is_quartic() ? 1e-6 : 5e-3;
+    for (double Pbar : {1e-3, 0.5}) {  // Phi = P^2 everywhere, and with explored cells cut out
+      for (const Eigen::Vector2d& xi : {Eigen::Vector2d(9.13, 10.07), Eigen::Vector2d(11.0, 10.0),
+                                       Eigen::Vector2d(7.77, 12.31), Eigen::Vector2d(1.2, 10.4)}) {
+        const ControlTerms t = terms(g, *s, a.information(), Pbar, xi);
+        const double e = 1e-5;
+        Eigen::Vector2d fd;
+        for (int c = 0; c < 2; ++c) {
+          Eigen::Vector2d hi = xi, lo = xi;
+          hi(c) += e;
+          lo(c) -= e;
+          fd(c) = (terms(g, *s, a.information(), Pbar, hi).A - terms(g, *s, a.information(), Pbar, lo).A) / (2 * e);
+        }
+        ASSERT_GT(t.B.norm(), 1e-3) << "the test point should see an asymmetric P";
+        EXPECT_LT((t.B - fd).norm(), rtol * t.B.norm())
+            << "xi = " << xi.transpose() << " B = " << t.B.transpose() << " FD = " << fd.transpose();
+      }
+    }
+  }
+}
+
+TEST(Control, UniformAssessmentGivesNoDirection) {
+  // Footnote 2 of the paper: P_l = P0 everywhere is symmetric about xi, so B = 0.
+  const Grid g(0.0, 0.0, 0.5, 40, 40);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  const LocalAssessment a(g, 1.0);
+  const ControlTerms t = terms(g, s, a.information(), 0.01, Eigen::Vector2d(g.cx(20), g.cy(20)));
+  EXPECT_LT(t.B.norm(), 1e-10 * t.A);
+  // A is the disk integral of Psi P0^2: close to 2 pi alpha dmax^6 / 6 = 2 pi 0.04 15625 / 6.
+  EXPECT_NEAR(t.A, 2.0 * M_PI * 0.04 * std::pow(5.0, 6) / 6.0, 0.01 * t.A);
+  // Everything explored: Phi = 0, A = B = 0.
+  const ControlTerms z = terms(g, s, a.information(), 1.0, Eigen::Vector2d(10.0, 10.0));
+  EXPECT_EQ(z.A, 0.0);
+  EXPECT_EQ(z.B.norm(), 0.0);
+}
+
+TEST(Control, LambdaInterpolation) {
+  const Grid g(1.0, -2.0, 0.5, 6, 5);
+  ConnectivityMap c(g);
+  // Default: the oblivious planner.
+  EXPECT_EQ(c.at(2.0, 0.0).lam, 1.0);
+  EXPECT_EQ(c.at(2.0, 0.0).grad.norm(), 0.0);
+  GridMap lam(6, 5), gx(6, 5), gy(6, 5);
+  Rng rng(4);
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 5; ++j) {
+      lam(i, j) = rng.uniform();
+      gx(i, j) = rng.normal();
+      gy(i, j) = rng.normal();
+    }
+  c.set(lam, gx, gy);
+  // Cell centres give the map values.
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 5; ++j) {
+      const auto v = c.at(g.cx(i), g.cy(j));
+      EXPECT_NEAR(v.lam, lam(i, j), 1e-15);
+      EXPECT_NEAR(v.grad.x(), gx(i, j), 1e-15);
+      EXPECT_NEAR(v.grad.y(), gy(i, j), 1e-15);
+    }
+  // Between centres: bilinear.
+  const double tx = 0.3, ty = 0.8;
+  const double x = g.cx(2) + tx * 0.5, y = g.cy(3) + ty * 0.5;
+  const double want = (1 - tx) * (1 - ty) * lam(2, 3) + (1 - tx) * ty * lam(2, 4) +
+                      tx * (1 - ty) * lam(3, 3) + tx * ty * lam(3, 4);
+  EXPECT_NEAR(c.at(x, y).lam, want, 1e-14);
+  // Clamped beyond the outermost centres.
+  EXPECT_NEAR(c.at(1.0, -2.0).lam, lam(0, 0), 1e-15);
+  EXPECT_NEAR(c.at(4.0, 0.5).lam, lam(5, 4), 1e-15);
+  EXPECT_NEAR(c.at(1.1, g.cy(2)).lam, lam(0, 2), 1e-15);
+  // A linear map is reproduced exactly between the centres.
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 5; ++j) lam(i, j) = 0.1 + 0.05 * g.cx(i) + 0.03 * g.cy(j);
+  c.set(lam, gx, gy);
+  EXPECT_NEAR(c.at(2.37, -0.41).lam, 0.1 + 0.05 * 2.37 + 0.03 * -0.41, 1e-14);
+  // A one-cell-wide grid works.
+  const Grid thin(0.0, 0.0, 1.0, 1, 3);
+  ConnectivityMap t(thin);
+  GridMap l1(1, 3);
+  l1 << 0.2, 0.4, 0.8;
+  t.set(l1, GridMap::Zero(1, 3), GridMap::Zero(1, 3));
+  EXPECT_NEAR(t.at(0.3, 1.0).lam, 0.3, 1e-15);
+}
+
+TEST(Control, ConnectivityMapRejectsBadMaps) {
+  const Grid g(0.0, 0.0, 1.0, 4, 3);
+  ConnectivityMap c(g);
+  const GridMap ok = GridMap::Constant(4, 3, 0.5);
+  auto msg = [&](const GridMap& a, const GridMap& b, const GridMap& d) {
+    try {
+      c.set(a, b, d);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("<no exception>");
+  };
+  EXPECT_NE(msg(GridMap::Constant(4, 3, 1.5), ok, ok).find("lambda_bar"), std::string::npos);
+  EXPECT_NE(msg(ok, GridMap::Zero(3, 4), ok).find("grad_x"), std::string::npos);
+  GridMap nan = ok;
+  nan(1, 1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(msg(ok, ok, nan).find("grad_y"), std::string::npos);
+  EXPECT_NE(msg(nan, ok, ok).find("lambda_bar"), std::string::npos);
+}
+
+TEST(Control, DestinationIsTheArgmax) {
+  const Grid g(0.0, 0.0, 0.5, 50, 40);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  Rng rng(8);
+  for (int trial = 0; trial < 20; ++trial) {
+    LocalAssessment a(g, 1.0);
+    Disk d(g, 5.0);
+    for (int k = 0; k < 6; ++k) {
+      d.place(g, 25.0 * rng.uniform(), 20.0 * rng.uniform());
+      for (int n = 0; n < 20; ++n) a.observe(s, d, 0.1);
+    }
+    GridMap lam(g.nx(), g.ny());
+    for (int i = 0; i < g.nx(); ++i)
+      for (int j = 0; j < g.ny(); ++j)
+        lam(i, j) = trial % 2 ? rng.uniform() : std::round(4 * rng.uniform()) / 4;  // with ties
+    const double Pbar = 0.05, varsigma = 0.2;
+    const Eigen::Vector2d xi(25.0 * rng.uniform(), 20.0 * rng.uniform());
+    const Destination got = find_destination(g, a.information(), Pbar, lam, varsigma, xi);
+    // Brute force: every cell, first maximum in flat order.
+    long best = -1;
+    double best_score = -std::numeric_limits<double>::infinity();
+    for (int i = 0; i < g.nx(); ++i)
+      for (int j = 0; j < g.ny(); ++j) {
+        if (!(1.0 / a.information()(i, j) > Pbar)) continue;
+        const double dx = g.cx(i) - xi.x(), dy = g.cy(j) - xi.y();
+        const double score = lam(i, j) * std::exp(-varsigma * std::sqrt(dx * dx + dy * dy));
+        if (score > best_score) {
+          best_score = score;
+          best = g.flat(i, j);
+        }
+      }
+    ASSERT_TRUE(got.found);
+    EXPECT_EQ(got.cell, best) << "trial " << trial;
+    EXPECT_EQ(got.q.x(), g.cx(static_cast<int>(best / g.ny())));
+    EXPECT_EQ(got.q.y(), g.cy(static_cast<int>(best % g.ny())));
+  }
+}
+
+TEST(Control, DestinationTiesAndEmptySet) {
+  const Grid g(0.0, 0.0, 0.5, 21, 21);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  LocalAssessment a(g, 1.0);
+  Disk d(g, 1.6);  // explore a small disk around the centre cell (10, 10)
+  d.place(g, g.cx(10), g.cy(10));
+  for (int n = 0; n < 100; ++n) a.observe(s, d, 0.1);
+  const GridMap lam = GridMap::Ones(g.nx(), g.ny());
+  const Eigen::Vector2d xi(g.cx(10), g.cy(10));
+  const Destination got = find_destination(g, a.information(), 0.5, lam, 0.3, xi);
+  // Explored: centres closer than 1.6 m. The nearest unexplored cells are the eight at
+  // offsets (+-3, +-2) and (+-2, +-3), all 1.80 m away with equal scores; the first in flat
+  // order wins: (7, 8).
+  for (int di : {-3, 3})
+    for (int dj : {-2, 2}) {
+      EXPECT_GT(1.0 / a.information()(10 + di, 10 + dj), 0.5);
+      EXPECT_GT(1.0 / a.information()(10 + dj, 10 + di), 0.5);
+    }
+  EXPECT_LT(1.0 / a.information()(7, 9), 0.5);
+  ASSERT_TRUE(got.found);
+  EXPECT_EQ(got.cell, g.flat(7, 8));
+  // Nothing above Pbar: not found, the robot's own position.
+  const Destination none = find_destination(g, a.information(), 10.0, lam, 0.3, Eigen::Vector2d(3.3, 4.4));
+  EXPECT_FALSE(none.found);
+  EXPECT_EQ(none.q, Eigen::Vector2d(3.3, 4.4));
+}
+
+TEST(Control, GotoIsExactAndStableForAnyStep) {
+  const Eigen::Vector2d q(30.0, 20.0), start(5.0, 2.0);
+  for (double dt : {0.01, 0.1, 1.0, 10.0}) {
+    Eigen::Vector2d xi = start;
+    double last = (xi - q).norm();
+    int n = 0;
+    while ((xi - q).norm() >= 1e-3 && n < 100000) {
+      const Eigen::Vector2d next = goto_step(xi, q, 5.0, dt, 0.0);
+      // Along the segment towards q, never past it.
+      EXPECT_GE((next - q).dot(start - q), 0.0);
+      EXPECT_LT((next - q).norm(), last);
+      last = (next - q).norm();
+      xi = next;
+      ++n;
+      // The exact solution after n steps.
+      EXPECT_NEAR((xi - q).norm(), (start - q).norm() * std::exp(-5.0 * dt * n), 1e-9);
+    }
+    EXPECT_LT((xi - q).norm(), 1e-3) << "dt = " << dt;
+  }
+  // Speed limit: straight at v while kappa2 |q - xi| > v, then the exponential.
+  Eigen::Vector2d xi = start;
+  const double v = 2.0, dt = 0.1;
+  const Eigen::Vector2d next = goto_step(xi, q, 5.0, dt, v);
+  EXPECT_NEAR((next - xi).norm(), v * dt, 1e-12);
+  EXPECT_NEAR((next - q).norm(), (start - q).norm() - v * dt, 1e-12);
+  // A long step with the limit does not pass the target.
+  const Eigen::Vector2d far = goto_step(xi, q, 5.0, 1e3, v);
+  EXPECT_NEAR((far - q).norm(), 0.0, 1e-12);
+  // Close to the target the limit no longer binds.
+  const Eigen::Vector2d near = q + Eigen::Vector2d(0.1, 0.0);
+  EXPECT_NEAR((goto_step(near, q, 5.0, dt, v) - q).norm(), 0.1 * std::exp(-0.5), 1e-12);
+}

@@ -1,0 +1,199 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "commfield/filter.hpp"
+
+using namespace commfield;
+
+namespace {
+
+// Whether the cell centre of (i, j) lies inside the disk (the filter's criterion).
+bool in_disk(const Grid& g, int i, int j, double x, double y, double r) {
+  const double dx = g.cx(i) - x, dy = g.cy(j) - y;
+  return dx * dx + dy * dy < r * r;
+}
+
+double dist(const Grid& g, int i, int j, double x, double y) {
+  return std::hypot(g.cx(i) - x, g.cy(j) - y);
+}
+
+}  // namespace
+
+TEST(FusionFilter, StationaryRobotIsExact) {
+  const Grid g(0.0, 0.0, 0.5, 40, 36);
+  for (const Sensing& s : {Sensing::quartic(0.04, 5.0),
+                           Sensing::table(5.0, {25.0, 12.0, 3.0, 0.0}, {0.0, -8.0, -6.0, -1.0})}) {
+    const double P0 = 1.3, dt = 0.1, x = 10.3, y = 9.7;
+    const int steps = 3000;
+    FusionFilter f(g, P0);
+    LocalAssessment local(g, P0);
+    Disk disk(g, s.dmax());
+    disk.place(g, x, y);
+    Rng rng(11);
+    const GridMap truth = GridMap::Constant(g.nx(), g.ny(), 2.0);
+    for (int n = 0; n < steps; ++n) {
+      f.observe(s, disk, dt, truth, rng);
+      local.observe(s, disk, dt);
+    }
+    const GridMap P = f.P(), sh = f.s_hat(), PL = local.P();
+    for (int i = 0; i < g.nx(); ++i)
+      for (int j = 0; j < g.ny(); ++j) {
+        if (in_disk(g, i, j, x, y, s.dmax())) {
+          const double want = 1.0 / (1.0 / P0 + steps * s.psi(dist(g, i, j, x, y)) * dt);
+          EXPECT_NEAR(P(i, j), want, 1e-12 * want) << i << "," << j;
+          EXPECT_NEAR(PL(i, j), want, 1e-12 * want) << i << "," << j;
+        } else {
+          // Untouched, bit for bit.
+          EXPECT_EQ(f.information()(i, j), 1.0 / P0);
+          EXPECT_EQ(local.information()(i, j), 1.0 / P0);
+          EXPECT_EQ(sh(i, j), 0.0);
+        }
+      }
+    EXPECT_NEAR(f.sum_P(), P.sum(), 1e-12 * P.sum());
+  }
+}
+
+TEST(FusionFilter, OverlappingRobotsAddInformation) {
+  const Grid g(0.0, 0.0, 0.5, 30, 30);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  FusionFilter f(g, 1.0);
+  Disk a(g, 5.0), b(g, 5.0);
+  a.place(g, 6.0, 7.0);
+  b.place(g, 9.1, 8.2);
+  Rng rng(3);
+  const GridMap truth = GridMap::Zero(g.nx(), g.ny());
+  const int steps = 50;
+  for (int n = 0; n < steps; ++n) {
+    f.observe(s, a, 0.2, truth, rng);
+    f.observe(s, b, 0.2, truth, rng);
+  }
+  const GridMap P = f.P();
+  for (int i = 0; i < g.nx(); ++i)
+    for (int j = 0; j < g.ny(); ++j) {
+      const double w = s.psi(dist(g, i, j, 6.0, 7.0)) + s.psi(dist(g, i, j, 9.1, 8.2));
+      const double want = 1.0 / (1.0 + steps * w * 0.2);
+      EXPECT_NEAR(P(i, j), want, 1e-12 * want);
+    }
+}
+
+TEST(FusionFilter, EstimateConvergesToTheField) {
+  const Grid g(0.0, 0.0, 0.5, 30, 30);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  GridMap truth(g.nx(), g.ny());
+  for (int i = 0; i < g.nx(); ++i)
+    for (int j = 0; j < g.ny(); ++j) truth(i, j) = std::sin(0.3 * g.cx(i)) + 0.5 * std::cos(0.2 * g.cy(j));
+  FusionFilter f(g, 1.0);
+  Disk disk(g, 5.0);
+  const double x = 7.4, y = 7.6;
+  disk.place(g, x, y);
+  Rng rng(99);
+  auto error_in_core = [&] {
+    // RMS error over the cells within 0.8 dmax (observed long enough), and max |error|/sqrt(P).
+    const GridMap e = f.s_hat() - truth, P = f.P();
+    double sq = 0.0, worst_z = 0.0;
+    int n = 0;
+    for (int i = 0; i < g.nx(); ++i)
+      for (int j = 0; j < g.ny(); ++j)
+        if (dist(g, i, j, x, y) < 4.0) {
+          sq += e(i, j) * e(i, j);
+          worst_z = std::max(worst_z, std::fabs(e(i, j)) / std::sqrt(P(i, j)));
+          ++n;
+        }
+    return std::make_pair(std::sqrt(sq / n), worst_z);
+  };
+  for (int n = 0; n < 10; ++n) f.observe(s, disk, 0.1, truth, rng);
+  const auto early = error_in_core();
+  for (int n = 0; n < 20000; ++n) f.observe(s, disk, 0.1, truth, rng);
+  const auto late = error_in_core();
+  EXPECT_LT(late.first, 0.02);
+  EXPECT_LT(late.first, 0.1 * early.first);
+  EXPECT_LT(late.second, 5.0);  // errors consistent with the reported P
+}
+
+TEST(FusionFilter, EstimateVarianceMatchesP) {
+  // With the true field drawn from the prior N(0, P0), s_hat - s is N(0, P) exactly: pooled
+  // over cells and seeds, z = (s_hat - s) / sqrt(P) has mean 0 and variance 1.
+  const Grid g(0.0, 0.0, 0.5, 24, 24);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  const double P0 = 2.0, x = 6.1, y = 5.9;
+  Disk disk(g, 5.0);
+  disk.place(g, x, y);
+  double sum = 0.0, sum2 = 0.0;
+  long n = 0;
+  // The same for a fixed field: mean I0 (0 - s) / I and variance (I - I0) / I^2.
+  double fsum = 0.0, fsum2 = 0.0;
+  const int seeds = 400;
+  for (int seed = 0; seed < seeds; ++seed) {
+    Rng prior(1000 + static_cast<std::uint64_t>(seed));
+    GridMap truth(g.nx(), g.ny());
+    for (int i = 0; i < g.nx(); ++i)
+      for (int j = 0; j < g.ny(); ++j) truth(i, j) = std::sqrt(P0) * prior.normal();
+    FusionFilter f(g, P0), ff(g, P0);
+    Rng rng(static_cast<std::uint64_t>(seed));
+    Rng rng2(static_cast<std::uint64_t>(seed) + 77777);
+    const GridMap fixed = GridMap::Constant(g.nx(), g.ny(), 1.5);
+    for (int k = 0; k < 20; ++k) {
+      f.observe(s, disk, 0.05, truth, rng);
+      ff.observe(s, disk, 0.05, fixed, rng2);
+    }
+    const GridMap e = f.s_hat() - truth, P = f.P(), fe = ff.s_hat() - fixed;
+    const GridMap& I = ff.information();
+    for (int i = 0; i < g.nx(); ++i)
+      for (int j = 0; j < g.ny(); ++j) {
+        if (!in_disk(g, i, j, x, y, 5.0)) continue;
+        const double z = e(i, j) / std::sqrt(P(i, j));
+        sum += z;
+        sum2 += z * z;
+        const double I0 = 1.0 / P0, mean = I0 * (0.0 - 1.5) / I(i, j);
+        const double sd = std::sqrt((I(i, j) - I0)) / I(i, j);
+        const double fz = (fe(i, j) - mean) / sd;
+        fsum += fz;
+        fsum2 += fz * fz;
+        ++n;
+      }
+  }
+  ASSERT_GT(n, 50000);
+  EXPECT_NEAR(sum / n, 0.0, 4.0 / std::sqrt(n));
+  EXPECT_NEAR(sum2 / n, 1.0, 4.0 * std::sqrt(2.0 / n));
+  EXPECT_NEAR(fsum / n, 0.0, 4.0 / std::sqrt(n));
+  EXPECT_NEAR(fsum2 / n, 1.0, 4.0 * std::sqrt(2.0 / n));
+}
+
+TEST(FusionFilter, RegionSumTracksTheMask) {
+  const Grid g(0.0, 0.0, 0.5, 30, 20);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  FusionFilter f(g, 1.0);
+  std::vector<std::uint8_t> mask(static_cast<std::size_t>(g.size()));
+  for (int i = 0; i < g.nx(); ++i)
+    for (int j = 0; j < g.ny(); ++j) mask[static_cast<std::size_t>(g.flat(i, j))] = (i + 2 * j) % 3 == 0;
+  Disk disk(g, 5.0);
+  Rng rng(1);
+  const GridMap truth = GridMap::Zero(g.nx(), g.ny());
+  disk.place(g, 4.0, 4.0);
+  for (int k = 0; k < 30; ++k) f.observe(s, disk, 0.1, truth, rng);
+  f.set_region(mask);  // mid-run: recomputed from scratch
+  double last = f.sum_P();
+  for (int k = 0; k < 60; ++k) {
+    disk.place(g, 4.0 + 0.1 * k, 5.0);
+    f.observe(s, disk, 0.1, truth, rng);
+    EXPECT_LE(f.sum_P(), last);
+    last = f.sum_P();
+  }
+  const GridMap P = f.P();
+  double want = 0.0;
+  long count = 0;
+  for (int i = 0; i < g.nx(); ++i)
+    for (int j = 0; j < g.ny(); ++j)
+      if (mask[static_cast<std::size_t>(g.flat(i, j))]) {
+        want += P(i, j);
+        ++count;
+      }
+  EXPECT_EQ(f.region_size(), count);
+  EXPECT_NEAR(f.sum_P_region(), want, 1e-12 * want);
+  EXPECT_NEAR(f.sum_P(), P.sum(), 1e-12 * P.sum());
+  EXPECT_THROW(f.set_region(std::vector<std::uint8_t>(3, 1)), std::invalid_argument);
+  EXPECT_THROW(FusionFilter(g, 0.0), std::invalid_argument);
+}
