@@ -18,6 +18,7 @@ ControlTerms controller_terms(const Grid& g, const Sensing& sensing, const Disk&
       const double dx = r.dx, dx2 = dx * dx;
       const double* I = info.data() + r.i * ny;
       double a = 0.0, gx = 0.0, gy = 0.0;
+#pragma omp simd reduction(+ : a, gx, gy)
       for (int j = r.j0; j < r.j1; ++j) {
         const double dy = (y0 + (j + 0.5) * h) - yc;
         const double d2 = dx2 + dy * dy;

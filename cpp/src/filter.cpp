@@ -48,7 +48,11 @@ void FusionFilter::observe(const Sensing& sensing, const Disk& disk, double dt, 
       double* Y = y_.data() + base;
       const double* S = s.data() + base;
       const double* M = region_.data() + base;
-      for (int j = r.j0; j < r.j1; ++j, ++v) {
+      const double* V = v - r.j0;
+      // The maps are distinct arrays; the reductions' order is fixed at compile time, so a
+      // build gives the same sums run after run.
+#pragma omp simd reduction(+ : dsum, dsum_region)
+      for (int j = r.j0; j < r.j1; ++j) {
         const double dy = (y0 + (j + 0.5) * h) - yc;
         const double d2 = dx2 + dy * dy;
         const double w = k.psi(d2) * dt;
@@ -56,12 +60,13 @@ void FusionFilter::observe(const Sensing& sensing, const Disk& disk, double dt, 
         const double sw = k.sqrt_psi(d2) * sqrt_dt;
         const double i_old = I[j];
         const double i_new = i_old + w;
-        Y[j] += w * S[j] + sw * (*v);
+        Y[j] += w * S[j] + sw * V[j];
         I[j] = i_new;
-        const double dP = 1.0 / i_new - 1.0 / i_old;
+        const double dP = -w / (i_old * i_new);  // 1/i_new - 1/i_old, <= 0
         dsum += dP;
         dsum_region += M[j] * dP;
       }
+      v += r.j1 - r.j0;
     }
     return 0;
   });
@@ -104,6 +109,7 @@ void LocalAssessment::observe(const Sensing& sensing, const Disk& disk, double d
     for (const DiskRow& r : disk.rows()) {
       const double dx2 = r.dx * r.dx;
       double* I = info_.data() + r.i * ny;
+#pragma omp simd
       for (int j = r.j0; j < r.j1; ++j) {
         const double dy = (y0 + (j + 0.5) * h) - yc;
         I[j] += k.psi(dx2 + dy * dy) * dt;

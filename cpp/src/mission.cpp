@@ -352,7 +352,7 @@ void Mission::step_once() {
   for (int k = 0; k < n; ++k) {
     const auto kk = static_cast<std::size_t>(k);
     delivered_[kk] = delivers(pos_(k, 0), pos_(k, 1)) ? 1 : 0;
-    disks_[kk].place(grid_, pos_(k, 0), pos_(k, 1));
+    if (!disks_[kk].placed_at(pos_(k, 0), pos_(k, 1))) disks_[kk].place(grid_, pos_(k, 0), pos_(k, 1));
   }
   // 2. Robot-robot links.
   draw_links();

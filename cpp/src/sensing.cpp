@@ -82,6 +82,7 @@ Disk::Disk(const Grid& g, double radius) : r_(radius), r2_(radius * radius) {
 void Disk::place(const Grid& g, double x, double y) {
   x_ = x;
   y_ = y;
+  placed_ = true;
   rows_.clear();
   n_cells_ = 0;
   const CellRange rg = g.disk_range(x, y, r_);

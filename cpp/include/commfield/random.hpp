@@ -4,8 +4,9 @@
 ///
 /// Bits: xoshiro256++ (Blackman & Vigna, 2019), its state filled from the 64-bit seed by
 /// splitmix64. Standard normals: the 128-layer ziggurat of Marsaglia & Tsang (2000) in
-/// Doornik's (2005) ZIGNOR form, with the layer index and the abscissa taken from disjoint
-/// bits of one 64-bit draw, and Marsaglia's (1964) exact tail beyond R = 3.442619855899.
+/// Doornik's (2005) ZIGNOR form: the layer index from bits 0-6 and the abscissa
+/// u = (bits >> 11) 2^-52 - 1 from bits 11-63 of one 64-bit draw; the wedge test against
+/// tabulated f(x_i); Marsaglia's (1964) exact tail beyond R = 3.442619855899.
 #include <array>
 #include <cstddef>
 #include <cstdint>

@@ -103,6 +103,8 @@ class Disk {
 
   /// @brief Moves the disk's centre to (x, y) and recomputes its cells.
   void place(const Grid& g, double x, double y);
+  /// @brief Whether the disk has been placed at exactly (x, y).
+  bool placed_at(double x, double y) const { return placed_ && x == x_ && y == y_; }
 
   double x() const { return x_; }
   double y() const { return y_; }
@@ -115,6 +117,7 @@ class Disk {
   double r_ = 0.0, r2_ = 0.0, x_ = 0.0, y_ = 0.0;
   std::vector<DiskRow> rows_;
   long n_cells_ = 0;
+  bool placed_ = false;
 };
 
 }  // namespace commfield
