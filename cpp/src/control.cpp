@@ -5,38 +5,52 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 namespace commfield {
 
-ControlTerms controller_terms(const Grid& g, const Sensing& sensing, const Disk& disk,
-                              const GridMap& info, double Pbar) {
-  const double y0 = g.y0(), h = g.cell(), yc = disk.y();
+ControlTerms controller_terms(const Grid& g, const Disk& disk, const GridMap& info,
+                              double Pbar) {
   const long ny = g.ny();
-  double A = 0.0, Bx = 0.0, By = 0.0;
-  psi_kernel::dispatch(sensing, [&](const auto& k) {
-    for (const DiskRow& r : disk.rows()) {
-      const double dx = r.dx, dx2 = dx * dx;
-      const double* I = info.data() + r.i * ny;
-      double a = 0.0, gx = 0.0, gy = 0.0;
-#pragma omp simd reduction(+ : a, gx, gy)
-      for (int j = r.j0; j < r.j1; ++j) {
-        const double dy = (y0 + (j + 0.5) * h) - yc;
-        const double d2 = dx2 + dy * dy;
-        const double P = 1.0 / I[j];
-        const double w = P > Pbar ? P * P : 0.0;  // Phi(P_l)
-        a += k.psi(d2) * w;
-        // Psi'(d) (xi - q)/d with xi - q = -(dx, dy).
-        const double gpd = k.dpsi_over_d(d2) * w;
-        gx += gpd;
-        gy += gpd * dy;
-      }
-      A += a;
-      Bx -= gx * dx;
-      By -= gy;
+  // Per-cell terms first (row loops without reductions vectorise however short the rows),
+  // then one reduction over the disk.
+  thread_local std::vector<double> terms;
+  const auto n = static_cast<std::size_t>(disk.n_cells());
+  if (terms.size() < 3 * n) terms.resize(3 * n);
+  double* TA = terms.data();
+  double* TX = TA + n;
+  double* TY = TX + n;
+  long off = 0;
+  for (const DiskRow& r : disk.rows()) {
+    const double dx = r.dx;
+    const double* I = info.data() + r.i * ny;
+    const long o = off - r.j0;
+    const double* PS = disk.psi() + o;
+    const double* DPD = disk.dpsi_over_d() + o;
+    const double* DY = disk.dy() + o;
+    double* a = TA + o;
+    double* bx = TX + o;
+    double* by = TY + o;
+#pragma omp simd
+    for (int j = r.j0; j < r.j1; ++j) {
+      const double P = 1.0 / I[j];
+      const double w = P > Pbar ? P * P : 0.0;  // Phi(P_l)
+      a[j] = PS[j] * w;
+      // Psi'(d) (xi - q)/d with xi - q = -(dx, dy).
+      const double gpd = DPD[j] * w;
+      bx[j] = -gpd * dx;
+      by[j] = -gpd * DY[j];
     }
-    return 0;
-  });
-  const double area = h * h;
+    off += r.j1 - r.j0;
+  }
+  double A = 0.0, Bx = 0.0, By = 0.0;
+#pragma omp simd reduction(+ : A, Bx, By)
+  for (std::size_t t = 0; t < n; ++t) {
+    A += TA[t];
+    Bx += TX[t];
+    By += TY[t];
+  }
+  const double area = g.cell() * g.cell();
   ControlTerms t;
   t.A = A * area;
   t.B = Eigen::Vector2d(Bx * area, By * area);

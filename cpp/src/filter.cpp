@@ -29,47 +29,56 @@ FusionFilter::FusionFilter(const Grid& g, double P0) : grid_(g) {
   sum_P_region_ = sum_P_;
 }
 
-void FusionFilter::observe(const Sensing& sensing, const Disk& disk, double dt, const GridMap& s,
-                           Rng& rng) {
+void FusionFilter::observe(const Disk& disk, double dt, const GridMap& s, Rng& rng) {
   const long n = disk.n_cells();
   if (n == 0) return;
-  if (static_cast<long>(normals_.size()) < n) normals_.resize(static_cast<std::size_t>(n));
+  if (static_cast<long>(normals_.size()) < n) {
+    normals_.resize(static_cast<std::size_t>(n));
+    dP_.resize(static_cast<std::size_t>(n));
+    dPr_.resize(static_cast<std::size_t>(n));
+  }
   rng.fill_normal(normals_.data(), static_cast<std::size_t>(n));
   const double sqrt_dt = std::sqrt(dt);
-  const double y0 = grid_.y0(), h = grid_.cell(), yc = disk.y();
   const long ny = grid_.ny();
-  double dsum = 0.0, dsum_region = 0.0;
-  psi_kernel::dispatch(sensing, [&](const auto& k) {
-    const double* v = normals_.data();
-    for (const DiskRow& r : disk.rows()) {
-      const double dx2 = r.dx * r.dx;
-      const long base = r.i * ny;
-      double* I = info_.data() + base;
-      double* Y = y_.data() + base;
-      const double* S = s.data() + base;
-      const double* M = region_.data() + base;
-      const double* V = v - r.j0;
-      // The maps are distinct arrays; the reductions' order is fixed at compile time, so a
-      // build gives the same sums run after run.
-#pragma omp simd reduction(+ : dsum, dsum_region)
-      for (int j = r.j0; j < r.j1; ++j) {
-        const double dy = (y0 + (j + 0.5) * h) - yc;
-        const double d2 = dx2 + dy * dy;
-        const double w = k.psi(d2) * dt;
-        // w z = w s + w v with v ~ N(0, 1/w): w v = sqrt(w) N(0, 1).
-        const double sw = k.sqrt_psi(d2) * sqrt_dt;
-        const double i_old = I[j];
-        const double i_new = i_old + w;
-        Y[j] += w * S[j] + sw * V[j];
-        I[j] = i_new;
-        const double dP = -w / (i_old * i_new);  // 1/i_new - 1/i_old, <= 0
-        dsum += dP;
-        dsum_region += M[j] * dP;
-      }
-      v += r.j1 - r.j0;
+  long off = 0;
+  for (const DiskRow& r : disk.rows()) {
+    const long base = r.i * ny;
+    double* I = info_.data() + base;
+    double* Y = y_.data() + base;
+    const double* S = s.data() + base;
+    const double* M = region_.data() + base;
+    const long o = off - r.j0;
+    const double* V = normals_.data() + o;
+    const double* PS = disk.psi() + o;
+    const double* SP = disk.sqrt_psi() + o;
+    double* DP = dP_.data() + o;
+    double* DPR = dPr_.data() + o;
+    // Distinct arrays, no reduction in the row loop: it vectorises however short the row.
+#pragma omp simd
+    for (int j = r.j0; j < r.j1; ++j) {
+      const double w = PS[j] * dt;
+      // w z = w s + w v with v ~ N(0, 1/w): w v = sqrt(w) N(0, 1).
+      const double sw = SP[j] * sqrt_dt;
+      const double i_old = I[j];
+      const double i_new = i_old + w;
+      Y[j] += w * S[j] + sw * V[j];
+      I[j] = i_new;
+      const double dP = -w / (i_old * i_new);  // 1/i_new - 1/i_old, <= 0
+      DP[j] = dP;
+      DPR[j] = M[j] * dP;
     }
-    return 0;
-  });
+    off += r.j1 - r.j0;
+  }
+  // One reduction over the whole disk, in an order fixed at compile time (a build gives the
+  // same sums run after run).
+  double dsum = 0.0, dsum_region = 0.0;
+  const double* DP = dP_.data();
+  const double* DPR = dPr_.data();
+#pragma omp simd reduction(+ : dsum, dsum_region)
+  for (long t = 0; t < n; ++t) {
+    dsum += DP[t];
+    dsum_region += DPR[t];
+  }
   sum_P_ += dsum;
   sum_P_region_ += dsum_region;
 }
@@ -102,21 +111,16 @@ LocalAssessment::LocalAssessment(const Grid& g, double P0) : grid_(g) {
   info_ = GridMap::Constant(g.nx(), g.ny(), 1.0 / P0);
 }
 
-void LocalAssessment::observe(const Sensing& sensing, const Disk& disk, double dt) {
-  const double y0 = grid_.y0(), h = grid_.cell(), yc = disk.y();
+void LocalAssessment::observe(const Disk& disk, double dt) {
   const long ny = grid_.ny();
-  psi_kernel::dispatch(sensing, [&](const auto& k) {
-    for (const DiskRow& r : disk.rows()) {
-      const double dx2 = r.dx * r.dx;
-      double* I = info_.data() + r.i * ny;
+  long off = 0;
+  for (const DiskRow& r : disk.rows()) {
+    double* I = info_.data() + r.i * ny;
+    const double* PS = disk.psi() + off - r.j0;
 #pragma omp simd
-      for (int j = r.j0; j < r.j1; ++j) {
-        const double dy = (y0 + (j + 0.5) * h) - yc;
-        I[j] += k.psi(dx2 + dy * dy) * dt;
-      }
-    }
-    return 0;
-  });
+    for (int j = r.j0; j < r.j1; ++j) I[j] += PS[j] * dt;
+    off += r.j1 - r.j0;
+  }
 }
 
 GridMap LocalAssessment::P() const { return info_.cwiseInverse(); }

@@ -121,13 +121,15 @@ Mission::Mission(const Grid& grid, const MissionConfig& config)
       delivered_count_(static_cast<std::size_t>(cfg_.n_robots), 0),
       delivered_(static_cast<std::size_t>(cfg_.n_robots), 0),
       links_(static_cast<std::size_t>(cfg_.n_robots) * static_cast<std::size_t>(cfg_.n_robots), 0),
-      probe_(grid, cfg_.psi_dmax) {
-  local_.reserve(static_cast<std::size_t>(cfg_.n_robots));
-  for (int k = 0; k < cfg_.n_robots; ++k) {
-    local_.emplace_back(grid, cfg_.P0);
-    disks_.emplace_back(grid, cfg_.psi_dmax);
-  }
+      probe_(grid, sensing_) {
+  // With links "always" every robot receives every delivered observation: the N assessments
+  // are identical, bit for bit, and one map holds them.
+  const int n_local = link_kind_ == kAlways ? 1 : cfg_.n_robots;
+  local_.reserve(static_cast<std::size_t>(n_local));
+  for (int k = 0; k < n_local; ++k) local_.emplace_back(grid, cfg_.P0);
+  for (int k = 0; k < cfg_.n_robots; ++k) disks_.emplace_back(grid, sensing_);
   events_.reserve(static_cast<std::size_t>(3 * cfg_.n_robots + 1));
+  if (link_kind_ == kAlways || link_kind_ == kNever) draw_links();  // once and for all
   hist_.n_robots = cfg_.n_robots;
 }
 
@@ -227,7 +229,7 @@ Eigen::VectorXi Mission::modes() const {
 
 GridMap Mission::P_local(int k) const {
   check_robot(k, "P_local");
-  return local_[static_cast<std::size_t>(k)].P();
+  return local(k).P();
 }
 
 Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1> Mission::delivered_counts() const {
@@ -238,8 +240,8 @@ Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1> Mission::delivered_counts() const
 // ---------------------------------------------------------------------------------- controller
 
 ControlTerms Mission::terms_at(int k, const Disk& disk) const {
-  return commfield::controller_terms(grid_, sensing_, disk,
-                                     local_[static_cast<std::size_t>(k)].information(), cfg_.Pbar);
+  return commfield::controller_terms(grid_, disk, local(k).information(),
+                                     cfg_.Pbar);
 }
 
 Eigen::Vector2d Mission::f_at(int k, const Disk& disk) const {
@@ -249,14 +251,14 @@ Eigen::Vector2d Mission::f_at(int k, const Disk& disk) const {
 ControlTerms Mission::controller_terms(int k, const Eigen::Vector2d& xi) const {
   check_robot(k, "controller_terms");
   if (!xi.allFinite()) bad("controller_terms: xi must be finite, got (" + str(xi.x()) + ", " + str(xi.y()) + ")");
-  Disk d(grid_, cfg_.psi_dmax);
+  Disk d(grid_, sensing_);
   d.place(grid_, xi.x(), xi.y());
   return terms_at(k, d);
 }
 
 Eigen::Vector2d Mission::control(int k) const {
   check_robot(k, "control");
-  Disk d(grid_, cfg_.psi_dmax);
+  Disk d(grid_, sensing_);
   d.place(grid_, pos_(k, 0), pos_(k, 1));
   return f_at(k, d);
 }
@@ -281,7 +283,7 @@ Mission::Destinations Mission::destinations(const std::vector<int>& robots) cons
   for (Eigen::Index r = 0; r < n; ++r) {
     const int k = robots[static_cast<std::size_t>(r)];
     const Destination d =
-        find_destination(grid_, local_[static_cast<std::size_t>(k)].information(), cfg_.Pbar,
+        find_destination(grid_, local(k).information(), cfg_.Pbar,
                          conn_.lambda_bar(), cfg_.varsigma, pos_.row(k).transpose());
     out.targets.row(r) = d.q.transpose();
     out.found(r) = d.found;
@@ -355,21 +357,26 @@ void Mission::step_once() {
     if (!disks_[kk].placed_at(pos_(k, 0), pos_(k, 1))) disks_[kk].place(grid_, pos_(k, 0), pos_(k, 1));
   }
   // 2. Robot-robot links.
-  draw_links();
+  if (link_kind_ == kDisk || link_kind_ == kFading) draw_links();  // else fixed
   // 3. Fusion center (Eq. 3).
   for (int k = 0; k < n; ++k) {
     const auto kk = static_cast<std::size_t>(k);
     if (!delivered_[kk]) continue;
-    fusion_.observe(sensing_, disks_[kk], dt, field_, rng_);
+    fusion_.observe(disks_[kk], dt, field_, rng_);
     ++delivered_count_[kk];
   }
   // 4. Local assessments (Eq. 10).
-  for (int l = 0; l < n; ++l)
-    for (int j = 0; j < n; ++j) {
-      const auto jj = static_cast<std::size_t>(j);
-      if (delivered_[jj] && links_[static_cast<std::size_t>(l) * static_cast<std::size_t>(n) + jj])
-        local_[static_cast<std::size_t>(l)].observe(sensing_, disks_[jj], dt);
-    }
+  if (link_kind_ == kAlways) {
+    for (int j = 0; j < n; ++j)
+      if (delivered_[static_cast<std::size_t>(j)]) local_[0].observe(disks_[static_cast<std::size_t>(j)], dt);
+  } else {
+    for (int l = 0; l < n; ++l)
+      for (int j = 0; j < n; ++j) {
+        const auto jj = static_cast<std::size_t>(j);
+        if (delivered_[jj] && links_[static_cast<std::size_t>(l) * static_cast<std::size_t>(n) + jj])
+          local_[static_cast<std::size_t>(l)].observe(disks_[jj], dt);
+      }
+  }
   // 5. Controls (with this step's P_l) and motion.
   const double x0 = grid_.x0(), y0 = grid_.y0();
   const double x1 = x0 + grid_.nx() * grid_.cell(), y1 = y0 + grid_.ny() * grid_.cell();

@@ -74,42 +74,90 @@ double Sensing::dpsi(double d) const {
       .interp(dpsi_.data(), std::max(d, 0.0));
 }
 
-Disk::Disk(const Grid& g, double radius) : r_(radius), r2_(radius * radius) {
-  require_positive("disk radius", radius);
-  rows_.reserve(static_cast<std::size_t>(2.0 * std::ceil(radius / g.cell()) + 3.0));
+Disk::Disk(const Grid& g, const Sensing& sensing)
+    : sensing_(sensing), r2_(sensing.dmax() * sensing.dmax()) {
+  const auto side = static_cast<std::size_t>(2.0 * std::ceil(sensing.dmax() / g.cell()) + 3.0);
+  rows_.resize(side);
+  guess_.resize(4 * side);
+  for (auto* v : {&dy_, &psi_, &sqrt_psi_, &dpsi_d_}) v->resize(side * side);
 }
 
 void Disk::place(const Grid& g, double x, double y) {
   x_ = x;
   y_ = y;
   placed_ = true;
-  rows_.clear();
+  n_rows_ = 0;
   n_cells_ = 0;
-  const CellRange rg = g.disk_range(x, y, r_);
-  for (int i = rg.i0; i < rg.i1; ++i) {
-    const double dx = g.cx(i) - x;
+  const double inv_h = 1.0 / g.cell(), x0 = g.x0(), y0 = g.y0(), h = g.cell(), r2 = r2_;
+  const CellRange rg = g.disk_range(x, y, sensing_.dmax());
+  const int nr = rg.i1 - rg.i0;
+  if (nr <= 0 || rg.j1 <= rg.j0) return;
+  // Pass 1, all rows at once: the row's interval [a, b) from the circle and whether its end
+  // cells pass the exact test d2 < r2 (they nearly always do: then no search is needed).
+  double* DX = guess_.data();
+  double* A = DX + nr;
+  double* B = A + nr;
+  double* OK = B + nr;
+  const double lo = rg.j0, hi = rg.j1;
+#pragma omp simd
+  for (int k = 0; k < nr; ++k) {
+    const double dx = (x0 + ((rg.i0 + k) + 0.5) * h) - x;
     const double dx2 = dx * dx;
-    if (!(dx2 < r2_)) continue;
-    auto inside = [&](int j) {
-      const double dy = g.cy(j) - y;
-      return dx2 + dy * dy < r2_;
-    };
-    // A first guess of the row's interval from the circle, then exact by the cell test.
-    const double half = std::sqrt(r2_ - dx2);
-    const double a = std::ceil((y - half - g.y0()) / g.cell() - 0.5);
-    const double b = std::floor((y + half - g.y0()) / g.cell() - 0.5) + 1.0;
-    int j0 = static_cast<int>(std::clamp(a, static_cast<double>(rg.j0), static_cast<double>(rg.j1)));
-    int j1 = static_cast<int>(std::clamp(b, static_cast<double>(j0), static_cast<double>(rg.j1)));
-    while (j0 > rg.j0 && inside(j0 - 1)) --j0;
-    while (j0 < j1 && !inside(j0)) ++j0;
-    if (j1 < j0) j1 = j0;
-    while (j1 < rg.j1 && inside(j1)) ++j1;
-    while (j1 > j0 && !inside(j1 - 1)) --j1;
-    if (j0 < j1) {
-      rows_.push_back({i, j0, j1, dx});
+    const double half = std::sqrt(std::max(r2 - dx2, 0.0));
+    const double a = std::min(std::max(std::ceil((y - half - y0) * inv_h - 0.5), lo), hi);
+    const double b = std::min(std::max(std::floor((y + half - y0) * inv_h - 0.5) + 1.0, a), hi);
+    // The cell test (the same expressions as in the search below) at a - 1, a, b - 1, b.
+    const double d0 = (y0 + (a - 0.5) * h) - y, d1 = (y0 + (a + 0.5) * h) - y;
+    const double d2 = (y0 + (b - 0.5) * h) - y, d3 = (y0 + (b + 0.5) * h) - y;
+    const bool ok = (dx2 < r2) & (a < b) & (dx2 + d1 * d1 < r2) & (dx2 + d2 * d2 < r2) &
+                    ((a <= lo) | !(dx2 + d0 * d0 < r2)) & ((b >= hi) | !(dx2 + d3 * d3 < r2));
+    DX[k] = dx;
+    A[k] = a;
+    B[k] = b;
+    OK[k] = ok ? 1.0 : 0.0;
+  }
+  psi_kernel::dispatch(sensing_, [&](const auto& k) {
+    for (int r = 0; r < nr; ++r) {
+      const int i = rg.i0 + r;
+      const double dx = DX[r];
+      const double dx2 = dx * dx;
+      int j0 = static_cast<int>(A[r]), j1 = static_cast<int>(B[r]);
+      if (OK[r] == 0.0) {
+        // The exact search from the guess (rounding at the circle's edge, or an empty row).
+        if (!(dx2 < r2)) continue;
+        auto inside = [&](int j) {
+          const double dy = (y0 + (j + 0.5) * h) - y;
+          return dx2 + dy * dy < r2;
+        };
+        while (j0 > rg.j0 && inside(j0 - 1)) --j0;
+        while (j0 < j1 && !inside(j0)) ++j0;
+        if (j1 < j0) j1 = j0;
+        while (j1 < rg.j1 && inside(j1)) ++j1;
+        while (j1 > j0 && !inside(j1 - 1)) --j1;
+        if (j0 >= j1) continue;
+      }
+      DiskRow& row = rows_[n_rows_++];  // field by field: no temporary to copy
+      row.i = i;
+      row.j0 = j0;
+      row.j1 = j1;
+      row.dx = dx;
+      // Per-cell Psi of the row, with the same dy and d2 as the cell test.
+      const long off = n_cells_ - j0;
+      double *DY = dy_.data() + off, *PS = psi_.data() + off, *SP = sqrt_psi_.data() + off,
+             *DP = dpsi_d_.data() + off;
+#pragma omp simd
+      for (int j = j0; j < j1; ++j) {
+        const double dy = (y0 + (j + 0.5) * h) - y;
+        const double d2 = dx2 + dy * dy;
+        DY[j] = dy;
+        PS[j] = k.psi(d2);
+        SP[j] = k.sqrt_psi(d2);
+        DP[j] = k.dpsi_over_d(d2);
+      }
       n_cells_ += j1 - j0;
     }
-  }
+    return 0;
+  });
 }
 
 }  // namespace commfield

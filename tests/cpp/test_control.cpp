@@ -15,12 +15,12 @@ namespace {
 // A local assessment with structure: observations from a few disks off the test points.
 LocalAssessment structured_assessment(const Grid& g, const Sensing& s) {
   LocalAssessment a(g, 1.0);
-  Disk d(g, s.dmax());
+  Disk d(g, s);
   const double spots[][2] = {{8.0, 9.0}, {12.5, 7.0}, {10.0, 13.5}, {6.0, 14.0}};
   int n = 1;
   for (const auto& p : spots) {
     d.place(g, p[0], p[1]);
-    for (int k = 0; k < n; ++k) a.observe(s, d, 0.05);
+    for (int k = 0; k < n; ++k) a.observe(d, 0.05);
     n += 2;
   }
   return a;
@@ -28,9 +28,9 @@ LocalAssessment structured_assessment(const Grid& g, const Sensing& s) {
 
 ControlTerms terms(const Grid& g, const Sensing& s, const GridMap& info, double Pbar,
                    const Eigen::Vector2d& xi) {
-  Disk d(g, s.dmax());
+  Disk d(g, s);
   d.place(g, xi.x(), xi.y());
-  return controller_terms(g, s, d, info, Pbar);
+  return controller_terms(g, d, info, Pbar);
 }
 
 Sensing fine_table(double alpha, double dmax, int m) {
@@ -163,10 +163,10 @@ TEST(Control, DestinationIsTheArgmax) {
   Rng rng(8);
   for (int trial = 0; trial < 20; ++trial) {
     LocalAssessment a(g, 1.0);
-    Disk d(g, 5.0);
+    Disk d(g, s);
     for (int k = 0; k < 6; ++k) {
       d.place(g, 25.0 * rng.uniform(), 20.0 * rng.uniform());
-      for (int n = 0; n < 20; ++n) a.observe(s, d, 0.1);
+      for (int n = 0; n < 20; ++n) a.observe(d, 0.1);
     }
     GridMap lam(g.nx(), g.ny());
     for (int i = 0; i < g.nx(); ++i)
@@ -197,11 +197,11 @@ TEST(Control, DestinationIsTheArgmax) {
 
 TEST(Control, DestinationTiesAndEmptySet) {
   const Grid g(0.0, 0.0, 0.5, 21, 21);
-  const Sensing s = Sensing::quartic(0.04, 5.0);
   LocalAssessment a(g, 1.0);
-  Disk d(g, 1.6);  // explore a small disk around the centre cell (10, 10)
+  const Sensing small = Sensing::quartic(1000.0, 1.6);
+  Disk d(g, small);  // explore a small disk around the centre cell (10, 10)
   d.place(g, g.cx(10), g.cy(10));
-  for (int n = 0; n < 100; ++n) a.observe(s, d, 0.1);
+  for (int n = 0; n < 100; ++n) a.observe(d, 0.1);
   const GridMap lam = GridMap::Ones(g.nx(), g.ny());
   const Eigen::Vector2d xi(g.cx(10), g.cy(10));
   const Destination got = find_destination(g, a.information(), 0.5, lam, 0.3, xi);

@@ -30,13 +30,13 @@ TEST(FusionFilter, StationaryRobotIsExact) {
     const int steps = 3000;
     FusionFilter f(g, P0);
     LocalAssessment local(g, P0);
-    Disk disk(g, s.dmax());
+    Disk disk(g, s);
     disk.place(g, x, y);
     Rng rng(11);
     const GridMap truth = GridMap::Constant(g.nx(), g.ny(), 2.0);
     for (int n = 0; n < steps; ++n) {
-      f.observe(s, disk, dt, truth, rng);
-      local.observe(s, disk, dt);
+      f.observe(disk, dt, truth, rng);
+      local.observe(disk, dt);
     }
     const GridMap P = f.P(), sh = f.s_hat(), PL = local.P();
     for (int i = 0; i < g.nx(); ++i)
@@ -60,15 +60,15 @@ TEST(FusionFilter, OverlappingRobotsAddInformation) {
   const Grid g(0.0, 0.0, 0.5, 30, 30);
   const Sensing s = Sensing::quartic(0.04, 5.0);
   FusionFilter f(g, 1.0);
-  Disk a(g, 5.0), b(g, 5.0);
+  Disk a(g, s), b(g, s);
   a.place(g, 6.0, 7.0);
   b.place(g, 9.1, 8.2);
   Rng rng(3);
   const GridMap truth = GridMap::Zero(g.nx(), g.ny());
   const int steps = 50;
   for (int n = 0; n < steps; ++n) {
-    f.observe(s, a, 0.2, truth, rng);
-    f.observe(s, b, 0.2, truth, rng);
+    f.observe(a, 0.2, truth, rng);
+    f.observe(b, 0.2, truth, rng);
   }
   const GridMap P = f.P();
   for (int i = 0; i < g.nx(); ++i)
@@ -86,7 +86,7 @@ TEST(FusionFilter, EstimateConvergesToTheField) {
   for (int i = 0; i < g.nx(); ++i)
     for (int j = 0; j < g.ny(); ++j) truth(i, j) = std::sin(0.3 * g.cx(i)) + 0.5 * std::cos(0.2 * g.cy(j));
   FusionFilter f(g, 1.0);
-  Disk disk(g, 5.0);
+  Disk disk(g, s);
   const double x = 7.4, y = 7.6;
   disk.place(g, x, y);
   Rng rng(99);
@@ -104,9 +104,9 @@ TEST(FusionFilter, EstimateConvergesToTheField) {
         }
     return std::make_pair(std::sqrt(sq / n), worst_z);
   };
-  for (int n = 0; n < 10; ++n) f.observe(s, disk, 0.1, truth, rng);
+  for (int n = 0; n < 10; ++n) f.observe(disk, 0.1, truth, rng);
   const auto early = error_in_core();
-  for (int n = 0; n < 20000; ++n) f.observe(s, disk, 0.1, truth, rng);
+  for (int n = 0; n < 20000; ++n) f.observe(disk, 0.1, truth, rng);
   const auto late = error_in_core();
   EXPECT_LT(late.first, 0.02);
   EXPECT_LT(late.first, 0.1 * early.first);
@@ -119,7 +119,7 @@ TEST(FusionFilter, EstimateVarianceMatchesP) {
   const Grid g(0.0, 0.0, 0.5, 24, 24);
   const Sensing s = Sensing::quartic(0.04, 5.0);
   const double P0 = 2.0, x = 6.1, y = 5.9;
-  Disk disk(g, 5.0);
+  Disk disk(g, s);
   disk.place(g, x, y);
   double sum = 0.0, sum2 = 0.0;
   long n = 0;
@@ -136,8 +136,8 @@ TEST(FusionFilter, EstimateVarianceMatchesP) {
     Rng rng2(static_cast<std::uint64_t>(seed) + 77777);
     const GridMap fixed = GridMap::Constant(g.nx(), g.ny(), 1.5);
     for (int k = 0; k < 20; ++k) {
-      f.observe(s, disk, 0.05, truth, rng);
-      ff.observe(s, disk, 0.05, fixed, rng2);
+      f.observe(disk, 0.05, truth, rng);
+      ff.observe(disk, 0.05, fixed, rng2);
     }
     const GridMap e = f.s_hat() - truth, P = f.P(), fe = ff.s_hat() - fixed;
     const GridMap& I = ff.information();
@@ -169,16 +169,16 @@ TEST(FusionFilter, RegionSumTracksTheMask) {
   std::vector<std::uint8_t> mask(static_cast<std::size_t>(g.size()));
   for (int i = 0; i < g.nx(); ++i)
     for (int j = 0; j < g.ny(); ++j) mask[static_cast<std::size_t>(g.flat(i, j))] = (i + 2 * j) % 3 == 0;
-  Disk disk(g, 5.0);
+  Disk disk(g, s);
   Rng rng(1);
   const GridMap truth = GridMap::Zero(g.nx(), g.ny());
   disk.place(g, 4.0, 4.0);
-  for (int k = 0; k < 30; ++k) f.observe(s, disk, 0.1, truth, rng);
+  for (int k = 0; k < 30; ++k) f.observe(disk, 0.1, truth, rng);
   f.set_region(mask);  // mid-run: recomputed from scratch
   double last = f.sum_P();
   for (int k = 0; k < 60; ++k) {
     disk.place(g, 4.0 + 0.1 * k, 5.0);
-    f.observe(s, disk, 0.1, truth, rng);
+    f.observe(disk, 0.1, truth, rng);
     EXPECT_LE(f.sum_P(), last);
     last = f.sum_P();
   }

@@ -17,10 +17,9 @@ struct ControlTerms {
   Eigen::Vector2d B = Eigen::Vector2d::Zero();
 };
 
-/// @brief The sums of Eq. (9) over the cells of `disk` (placed at xi with radius dmax) for
-/// the assessment with information map info = 1 / P_l.
-ControlTerms controller_terms(const Grid& g, const Sensing& sensing, const Disk& disk,
-                              const GridMap& info, double Pbar);
+/// @brief The sums of Eq. (9) over the cells of `disk` (placed at xi) for the assessment
+/// with information map info = 1 / P_l.
+ControlTerms controller_terms(const Grid& g, const Disk& disk, const GridMap& info, double Pbar);
 
 /// @brief lambda_bar(q) and its gradient, given at cell centres and interpolated bilinearly
 /// between them (clamped to the outermost centres at the border). Default: lambda_bar = 1,

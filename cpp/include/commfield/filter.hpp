@@ -18,11 +18,11 @@ class FusionFilter {
  public:
   FusionFilter(const Grid& g, double P0);
 
-  /// @brief One step of length dt of a delivering robot held at the disk's centre (the disk
-  /// of radius dmax): for each cell q of the disk, w = Psi(|q - xi|) dt and a simulated
+  /// @brief One step of length dt of a delivering robot held at the disk's centre: for each
+  /// cell q of the disk, w = Psi(|q - xi|) dt and a simulated
   /// observation z = s(q) + v, v ~ N(0, 1/w) (one rng.normal() per cell, row by row), fused
   /// exactly: I <- I + w, y <- y + w z, i.e. s_hat <- (I s_hat + w z) / (I + w).
-  void observe(const Sensing& sensing, const Disk& disk, double dt, const GridMap& s, Rng& rng);
+  void observe(const Disk& disk, double dt, const GridMap& s, Rng& rng);
 
   /// @brief Marks the cells over which sum_P_region() is kept (e.g. the connected region C).
   void set_region(const std::vector<std::uint8_t>& mask);
@@ -44,7 +44,7 @@ class FusionFilter {
   Grid grid_;
   GridMap info_, y_;
   GridMap region_;  // 1 inside the tracked region, 0 outside
-  std::vector<double> normals_;
+  std::vector<double> normals_, dP_, dPr_;  // per-cell scratch of one observe()
   double sum_P_ = 0.0, sum_P_region_ = 0.0;
   long region_size_ = 0;
 };
@@ -55,7 +55,7 @@ class LocalAssessment {
   LocalAssessment(const Grid& g, double P0);
   /// @brief One step of length dt of robot j's received observations (j = l or a neighbour):
   /// 1/P_l <- 1/P_l + Psi(|q - xi_j|) dt over j's disk.
-  void observe(const Sensing& sensing, const Disk& disk, double dt);
+  void observe(const Disk& disk, double dt);
   GridMap P() const;
   const GridMap& information() const { return info_; }
 

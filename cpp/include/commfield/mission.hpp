@@ -158,6 +158,9 @@ class Mission {
   void step_once();
   void record();
   ControlTerms terms_at(int k, const Disk& disk) const;
+  const LocalAssessment& local(int k) const {
+    return local_[local_.size() == 1 ? 0 : static_cast<std::size_t>(k)];
+  }
   Eigen::Vector2d f_at(int k, const Disk& disk) const;
 
   Grid grid_;
@@ -166,7 +169,7 @@ class Mission {
   int link_kind_ = 0;
   Rng rng_;
   FusionFilter fusion_;
-  std::vector<LocalAssessment> local_;
+  std::vector<LocalAssessment> local_;  // one per robot; a single shared one for "always"
   ConnectivityMap conn_;
   GridMap field_;
   std::vector<std::uint8_t> connected_;  // snr_db >= threshold, per cell

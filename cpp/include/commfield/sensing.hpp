@@ -92,30 +92,47 @@ struct DiskRow {
   double dx;
 };
 
-/// @brief The cells whose centres lie strictly inside a disk of radius r around (x, y):
-/// dx^2 + dy^2 < r^2 with dx = cx(i) - x, dy = cy(j) - y (exactly the cells with Psi > 0 for
-/// r = dmax), stored row by row. Placing a disk allocates nothing once it has been placed
-/// at least once.
+/// @brief A sensing disk: the cells whose centres lie strictly inside the sensing radius of
+/// a robot at (x, y), dx^2 + dy^2 < dmax^2 with dx = cx(i) - x, dy = cy(j) - y (exactly the
+/// cells with Psi > 0), row by row, with Psi, sqrt(Psi) and Psi'(d)/d of each cell, so that
+/// the kernels applying one disk several times in a step (fusion center, every linked
+/// assessment, controller) evaluate Psi once. Placing allocates nothing.
 class Disk {
  public:
-  Disk() = default;
-  Disk(const Grid& g, double radius);
+  Disk(const Grid& g, const Sensing& sensing);
 
-  /// @brief Moves the disk's centre to (x, y) and recomputes its cells.
+  /// @brief Moves the disk's centre to (x, y) and recomputes its cells and their Psi.
   void place(const Grid& g, double x, double y);
   /// @brief Whether the disk has been placed at exactly (x, y).
   bool placed_at(double x, double y) const { return placed_ && x == x_ && y == y_; }
 
   double x() const { return x_; }
   double y() const { return y_; }
-  double radius() const { return r_; }
-  double r2() const { return r2_; }
-  const std::vector<DiskRow>& rows() const { return rows_; }
+  double radius() const { return sensing_.dmax(); }
+  const Sensing& sensing() const { return sensing_; }
+  /// @brief The rows, for range-for.
+  struct Rows {
+    const DiskRow *b, *e;
+    const DiskRow* begin() const { return b; }
+    const DiskRow* end() const { return e; }
+    std::size_t size() const { return static_cast<std::size_t>(e - b); }
+  };
+  Rows rows() const { return {rows_.data(), rows_.data() + n_rows_}; }
   long n_cells() const { return n_cells_; }
+  /// @brief Per cell, in row order (cell t of row r is j = r.j0 + t - offset of r):
+  /// dy, Psi, sqrt(Psi) and Psi'(d)/d (0 at d = 0 for a table).
+  const double* dy() const { return dy_.data(); }
+  const double* psi() const { return psi_.data(); }
+  const double* sqrt_psi() const { return sqrt_psi_.data(); }
+  const double* dpsi_over_d() const { return dpsi_d_.data(); }
 
  private:
-  double r_ = 0.0, r2_ = 0.0, x_ = 0.0, y_ = 0.0;
-  std::vector<DiskRow> rows_;
+  Sensing sensing_;
+  double r2_ = 0.0, x_ = 0.0, y_ = 0.0;
+  std::vector<DiskRow> rows_;  // capacity for every row of the bounding box; n_rows_ used
+  std::size_t n_rows_ = 0;
+  std::vector<double> dy_, psi_, sqrt_psi_, dpsi_d_;
+  std::vector<double> guess_;  // per row of the bounding box: dx, interval guess, exactness
   long n_cells_ = 0;
   bool placed_ = false;
 };
