@@ -429,7 +429,9 @@ std::vector<Event> Mission::advance(std::int64_t max_steps) {
   if (max_steps < 0) bad("max_steps must be >= 0, got " + str(max_steps));
   if (!robots_set_) throw std::logic_error("Mission.advance: call set_robots first");
   if (hist_.rows() == 0) {
-    const std::size_t rows = static_cast<std::size_t>(cfg_.n_steps / cfg_.record_every) + 1;
+    // Room for the whole run's rows (up to a million; beyond, the vectors grow as needed).
+    const std::size_t rows = static_cast<std::size_t>(
+        std::min<std::int64_t>(cfg_.n_steps / cfg_.record_every + 1, std::int64_t{1} << 20));
     const std::size_t n = static_cast<std::size_t>(cfg_.n_robots);
     hist_.time.reserve(rows);
     hist_.position.reserve(rows * 2 * n);

@@ -111,41 +111,41 @@ TEST(Sensing, DiskHoldsExactlyTheCellsWithinTheRadius) {
   Rng rng(5);
   // Radius 2 m: cells exactly 4 cells away from a centre lie on the circle (excluded).
   for (const double radius : {2.2, 2.0, 0.3}) {
-  Disk disk(g, Sensing::quartic(1.0, radius));
-  std::vector<std::pair<double, double>> centres = {
-      {g.cx(7), g.cy(9)},   {g.cx(7) + 0.25, g.cy(9)},  // a centre and a cell edge
-      {g.cx(7) + 1e-13, g.cy(9) - 1e-13}, {g.cx(3), g.cy(12) + 0.25},
-      {-3.0, 2.0},          {17.0, 17.0},               // corners of the workspace
-      {-3.0, 9.4},          {6.1, 17.0}};
-  for (int k = 0; k < 200; ++k)
-    centres.emplace_back(-3.0 + 20.0 * rng.uniform(), 2.0 + 15.0 * rng.uniform());
-  for (const auto& [x, y] : centres) {
-    disk.place(g, x, y);
-    std::set<long> got, want;
-    long t = 0;
-    const Sensing& s = disk.sensing();
-    for (const DiskRow& r : disk.rows()) {
-      EXPECT_DOUBLE_EQ(r.dx, g.cx(r.i) - x);
-      for (int j = r.j0; j < r.j1; ++j, ++t) {
-        got.insert(g.flat(r.i, j));
-        // The per-cell Psi values of the cell list.
-        const double d = std::hypot(r.dx, g.cy(j) - y);
-        EXPECT_DOUBLE_EQ(disk.dy()[t], g.cy(j) - y);
-        EXPECT_NEAR(disk.psi()[t], s.psi(d), 1e-13);
-        EXPECT_NEAR(disk.sqrt_psi()[t], std::sqrt(s.psi(d)), 1e-13);
-        if (d > 0) {
-          EXPECT_NEAR(disk.dpsi_over_d()[t], s.dpsi(d) / d, 1e-12);
+    Disk disk(g, Sensing::quartic(1.0, radius));
+    std::vector<std::pair<double, double>> centres = {
+        {g.cx(7), g.cy(9)},   {g.cx(7) + 0.25, g.cy(9)},  // a centre and a cell edge
+        {g.cx(7) + 1e-13, g.cy(9) - 1e-13}, {g.cx(3), g.cy(12) + 0.25},
+        {-3.0, 2.0},          {17.0, 17.0},               // corners of the workspace
+        {-3.0, 9.4},          {6.1, 17.0}};
+    for (int k = 0; k < 200; ++k)
+      centres.emplace_back(-3.0 + 20.0 * rng.uniform(), 2.0 + 15.0 * rng.uniform());
+    for (const auto& [x, y] : centres) {
+      disk.place(g, x, y);
+      std::set<long> got, want;
+      long t = 0;
+      const Sensing& s = disk.sensing();
+      for (const DiskRow& r : disk.rows()) {
+        EXPECT_DOUBLE_EQ(r.dx, g.cx(r.i) - x);
+        for (int j = r.j0; j < r.j1; ++j, ++t) {
+          got.insert(g.flat(r.i, j));
+          // The per-cell Psi values of the cell list.
+          const double d = std::hypot(r.dx, g.cy(j) - y);
+          EXPECT_DOUBLE_EQ(disk.dy()[t], g.cy(j) - y);
+          EXPECT_NEAR(disk.psi()[t], s.psi(d), 1e-13);
+          EXPECT_NEAR(disk.sqrt_psi()[t], std::sqrt(s.psi(d)), 1e-13);
+          if (d > 0) {
+            EXPECT_NEAR(disk.dpsi_over_d()[t], s.dpsi(d) / d, 1e-12);
+          }
         }
       }
+      EXPECT_EQ(t, disk.n_cells());
+      for (int i = 0; i < g.nx(); ++i)
+        for (int j = 0; j < g.ny(); ++j) {
+          const double dx = g.cx(i) - x, dy = g.cy(j) - y;
+          if (dx * dx + dy * dy < radius * radius) want.insert(g.flat(i, j));
+        }
+      EXPECT_EQ(got, want) << "disk of radius " << radius << " at (" << x << ", " << y << ")";
+      EXPECT_EQ(disk.n_cells(), static_cast<long>(want.size()));
     }
-    EXPECT_EQ(t, disk.n_cells());
-    for (int i = 0; i < g.nx(); ++i)
-      for (int j = 0; j < g.ny(); ++j) {
-        const double dx = g.cx(i) - x, dy = g.cy(j) - y;
-        if (dx * dx + dy * dy < radius * radius) want.insert(g.flat(i, j));
-      }
-    EXPECT_EQ(got, want) << "disk of radius " << radius << " at (" << x << ", " << y << ")";
-    EXPECT_EQ(disk.n_cells(), static_cast<long>(want.size()));
-  }
   }
 }

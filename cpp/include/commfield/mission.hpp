@@ -79,14 +79,20 @@ struct History {
 ///
 /// One step t -> t + dt, robots held at xi during the step:
 ///  1. robot k delivers iff snr_db at its cell >= threshold (Eq. 2);
-///  2. robot-robot links are drawn (symmetric, diagonal true);
+///  2. robot-robot links are drawn (symmetric, diagonal true; fading: one normal per pair
+///     a < b in order, before the step's observation noise);
 ///  3. fusion-center filter (Eq. 3) over each delivering robot's disk, robots in index order;
 ///  4. local assessments (Eq. 10): P_l takes the disks of every delivering j in {l} and the
 ///     robots linked to l, j in index order;
 ///  5. controls with the P_l of this step, then motion by mode: 1 Eq. (8) (clipped to the
-///     workspace), 2 Eq. (13) exactly, 3 and 0 stay;
-///  6. t += dt; after step n_steps the event "end" (robot -1) and no more motion;
-///  7. every record_every steps a history row.
+///     workspace; ||f|| < eps1, or f = 0, stalls: "stalled", no motion), 2 Eq. (13) exactly
+///     ("arrived" when ||xi - q*|| < arrive_tol after the move; with mode2_exit_on_gradient
+///     "gradient" when ||f|| >= eps1 at the new position), 3 stays ("wait_check" every
+///     wait_check_steps steps), 0 stays;
+///  6. t = step * dt; after step n_steps the event "end" (robot -1) and no more motion;
+///  7. every record_every steps a history row (delivered: the flags of step 1).
+/// The first history row (t = 0) is recorded by the first advance(). A seed fixes a run bit
+/// for bit for a given build (the SIMD reductions' order is the compiler's).
 class Mission {
  public:
   Mission(const Grid& grid, const MissionConfig& config);
