@@ -76,10 +76,13 @@ double Sensing::dpsi(double d) const {
 
 Disk::Disk(const Grid& g, const Sensing& sensing)
     : sensing_(sensing), r2_(sensing.dmax() * sensing.dmax()) {
-  const auto side = static_cast<std::size_t>(2.0 * std::ceil(sensing.dmax() / g.cell()) + 3.0);
-  rows_.resize(side);
-  guess_.resize(4 * side);
-  for (auto* v : {&dy_, &psi_, &sqrt_psi_, &dpsi_d_}) v->resize(side * side);
+  // The bounding box of a disk, at most the whole grid.
+  const double side = 2.0 * std::ceil(sensing.dmax() / g.cell()) + 3.0;
+  const auto rows = static_cast<std::size_t>(std::min(side, static_cast<double>(g.nx())));
+  const auto cols = static_cast<std::size_t>(std::min(side, static_cast<double>(g.ny())));
+  rows_.resize(rows);
+  guess_.resize(4 * rows);
+  for (auto* v : {&dy_, &psi_, &sqrt_psi_, &dpsi_d_}) v->resize(rows * cols);
 }
 
 void Disk::place(const Grid& g, double x, double y) {

@@ -149,3 +149,11 @@ TEST(Sensing, DiskHoldsExactlyTheCellsWithinTheRadius) {
     }
   }
 }
+
+TEST(Sensing, DiskLargerThanTheGrid) {
+  const Grid g(0.0, 0.0, 0.5, 10, 8);
+  Disk disk(g, Sensing::quartic(1e-6, 100.0));
+  disk.place(g, 1.3, 2.1);
+  EXPECT_EQ(disk.n_cells(), g.size());
+  EXPECT_EQ(disk.rows().size(), 10u);
+}
