@@ -1,0 +1,404 @@
+"""
+commfield's compiled numeric core (private: import commfield instead)
+"""
+from __future__ import annotations
+import collections.abc
+import numpy
+import numpy.typing
+import typing
+__all__: list[str] = ['ChannelParams', 'Grid', 'Kriging', 'Likelihood', 'Mission', 'MissionConfig', 'fit_mle', 'fit_wls']
+class Grid:
+    """
+    Axis-aligned rectangle of square cells
+    """
+    def __init__(self, x0: typing.SupportsFloat | typing.SupportsIndex, y0: typing.SupportsFloat | typing.SupportsIndex, cell: typing.SupportsFloat | typing.SupportsIndex, nx: typing.SupportsInt | typing.SupportsIndex, ny: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def cell_of(self, points: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 2]"]:
+        """
+        Cell (i, j) containing each point, (n, 2) int; ValueError outside the workspace
+        """
+    def centers(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
+        """
+        All cell centres, (nx * ny, 2), row k = i * ny + j
+        """
+    @property
+    def cell(self) -> float:
+        ...
+    @property
+    def nx(self) -> int:
+        ...
+    @property
+    def ny(self) -> int:
+        ...
+    @property
+    def x0(self) -> float:
+        ...
+    @property
+    def y0(self) -> float:
+        ...
+class ChannelParams:
+    """
+    Channel parameters (dB, dB^2, m)
+    """
+    def __init__(self, K_PL: typing.SupportsFloat | typing.SupportsIndex, n_PL: typing.SupportsFloat | typing.SupportsIndex, zeta2: typing.SupportsFloat | typing.SupportsIndex, beta: typing.SupportsFloat | typing.SupportsIndex, omega2: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def K_PL(self) -> float:
+        ...
+    @property
+    def beta(self) -> float:
+        ...
+    @property
+    def n_PL(self) -> float:
+        ...
+    @property
+    def omega2(self) -> float:
+        ...
+    @property
+    def zeta2(self) -> float:
+        ...
+class Kriging:
+    """
+    Eq. (4) prediction conditioned on SNR samples
+    """
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
+        """
+        (lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false
+        """
+    def predict(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
+        """
+        (mean, variance) at each row of Q
+        """
+    def predict_grad(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"], typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, 1]"]]:
+        """
+        (mean, std, grad_mean, grad_std, singular) at each row of Q
+        """
+    @property
+    def size(self) -> int:
+        ...
+class Likelihood:
+    """
+    Gaussian log-likelihood of SNR samples
+    """
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def full(self, params: ChannelParams) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]]:
+        """
+        (loglik, grad in K_PL, n_PL, zeta2, beta, omega2)
+        """
+    def profiled(self, theta: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]]:
+        """
+        (loglik, grad, trend) at theta = log(zeta2, beta, omega2)
+        """
+class MissionConfig:
+    """
+    Every parameter of a mission kernel (m, s, dB); MissionConfig(**fields), validate() raises ValueError naming a bad field
+    """
+    fields: typing.ClassVar[tuple] = ('n_robots', 'dt', 'n_steps', 'P0', 'psi_alpha', 'psi_dmax', 'psi_table', 'dpsi_table', 'Pbar', 'kappa1', 'kappa2', 'rho', 'eps1', 'varsigma', 'speed_limit', 'arrive_tol', 'mode2_exit_on_gradient', 'wait_check_steps', 'link_kind', 'link_radius', 'link_K', 'link_n', 'link_sigma', 'link_threshold', 'record_every', 'seed')
+    def __init__(self, **kwargs) -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first bad field
+        """
+    @property
+    def P0(self) -> float:
+        """
+        initial error variance > 0
+        """
+    @P0.setter
+    def P0(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def Pbar(self) -> float:
+        """
+        Phi's threshold > 0
+        """
+    @Pbar.setter
+    def Pbar(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def arrive_tol(self) -> float:
+        """
+        mode-2 arrival distance (m) > 0
+        """
+    @arrive_tol.setter
+    def arrive_tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def dpsi_table(self) -> list[float]:
+        """
+        Psi' on the same distances
+        """
+    @dpsi_table.setter
+    def dpsi_table(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def dt(self) -> float:
+        """
+        step (s) > 0
+        """
+    @dt.setter
+    def dt(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def eps1(self) -> float:
+        """
+        stall threshold on ||f|| >= 0
+        """
+    @eps1.setter
+    def eps1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def kappa1(self) -> float:
+        """
+        mode-1 speed (m/s) > 0
+        """
+    @kappa1.setter
+    def kappa1(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def kappa2(self) -> float:
+        """
+        mode-2 gain (1/s) > 0
+        """
+    @kappa2.setter
+    def kappa2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def link_K(self) -> float:
+        """
+        fading link K (dB)
+        """
+    @link_K.setter
+    def link_K(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def link_kind(self) -> str:
+        """
+        robot-robot links: 'always', 'never', 'disk', 'fading'
+        """
+    @link_kind.setter
+    def link_kind(self, arg0: str) -> None:
+        ...
+    @property
+    def link_n(self) -> float:
+        """
+        fading link path-loss exponent >= 0
+        """
+    @link_n.setter
+    def link_n(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def link_radius(self) -> float:
+        """
+        disk link radius (m) > 0
+        """
+    @link_radius.setter
+    def link_radius(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def link_sigma(self) -> float:
+        """
+        fading draw std (dB) >= 0
+        """
+    @link_sigma.setter
+    def link_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def link_threshold(self) -> float:
+        """
+        fading link threshold (dB)
+        """
+    @link_threshold.setter
+    def link_threshold(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def mode2_exit_on_gradient(self) -> bool:
+        """
+        raise 'gradient' in mode 2 once ||f|| >= eps1 (the paper's literal rule)
+        """
+    @mode2_exit_on_gradient.setter
+    def mode2_exit_on_gradient(self, arg0: bool) -> None:
+        ...
+    @property
+    def n_robots(self) -> int:
+        """
+        number of robots N >= 1
+        """
+    @n_robots.setter
+    def n_robots(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def n_steps(self) -> int:
+        """
+        steps >= 1; T = n_steps * dt
+        """
+    @n_steps.setter
+    def n_steps(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def psi_alpha(self) -> float:
+        """
+        quartic Psi's alpha > 0
+        """
+    @psi_alpha.setter
+    def psi_alpha(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def psi_dmax(self) -> float:
+        """
+        sensing radius (m) > 0
+        """
+    @psi_dmax.setter
+    def psi_dmax(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def psi_table(self) -> list[float]:
+        """
+        Psi on d = 0..dmax, uniform (replaces the quartic when non-empty)
+        """
+    @psi_table.setter
+    def psi_table(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def record_every(self) -> int:
+        """
+        history period (steps) >= 1
+        """
+    @record_every.setter
+    def record_every(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rho(self) -> float:
+        """
+        weight of grad(lambda_bar) >= 0
+        """
+    @rho.setter
+    def rho(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def seed(self) -> int:
+        """
+        seed of the one generator (uint64)
+        """
+    @seed.setter
+    def seed(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def speed_limit(self) -> float:
+        """
+        mode-2 speed limit (m/s), <= 0: none
+        """
+    @speed_limit.setter
+    def speed_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def varsigma(self) -> float:
+        """
+        Eq. (12) distance weight (1/m) > 0
+        """
+    @varsigma.setter
+    def varsigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def wait_check_steps(self) -> int:
+        """
+        'wait_check' period in mode 3 (steps) >= 1
+        """
+    @wait_check_steps.setter
+    def wait_check_steps(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+class Mission:
+    """
+    The mission kernel: fusion-center filter, local assessments, links, controller and motion, advanced until an event
+    """
+    def P(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Fusion-center error variance, (nx, ny)
+        """
+    def P_local(self, k: typing.SupportsInt | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Robot k's assessment P_k, (nx, ny)
+        """
+    def __init__(self, grid: typing.Any, config: MissionConfig) -> None:
+        ...
+    def advance(self, max_steps: typing.SupportsInt | typing.SupportsIndex) -> list:
+        """
+        Run steps until one raises events (returned as [(robot, kind)], kind in 'stalled', 'arrived', 'gradient', 'wait_check', 'end'; robot -1 for 'end') or max_steps ran ([])
+        """
+    def control(self, k: typing.SupportsInt | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
+        """
+        f of Eq. (9) at robot k's position, (2,)
+        """
+    def controller_terms(self, k: typing.SupportsInt | typing.SupportsIndex, xi: typing.Any) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]]:
+        """
+        (A, B (2,)): the disk sums of Eq. (9) for P_k at xi
+        """
+    def delivered_counts(self) -> numpy.typing.NDArray[numpy.int64]:
+        ...
+    def destinations(self, robots: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"], typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, 1]"]]:
+        """
+        (targets (n, 2), found (n,)): Eq. (12) for each listed robot; found is False (and the target the robot's position) when no cell has P_l > Pbar
+        """
+    def history(self) -> dict:
+        """
+        time (T,), position (T, N, 2), mode (T, N), delivered (T, N), mean_P (T,), mean_P_connected (T,)
+        """
+    def lambda_at(self, points: typing.Any) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
+        """
+        (lam (n,), grad (n, 2)): interpolated lambda_bar and gradient
+        """
+    def modes(self) -> numpy.typing.NDArray[numpy.int64]:
+        ...
+    def positions(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
+        ...
+    def s_hat(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Fusion-center estimate, (nx, ny)
+        """
+    def set_connectivity(self, lambda_bar: typing.Any, grad_x: typing.Any, grad_y: typing.Any) -> None:
+        """
+        The planner's lambda_bar and its gradient at cell centres, each (nx, ny)
+        """
+    def set_field(self, s: typing.Any) -> None:
+        """
+        The true field s(q), (nx, ny)
+        """
+    def set_robot(self, k: typing.SupportsInt | typing.SupportsIndex, mode: typing.SupportsInt | typing.SupportsIndex, target: typing.Any) -> None:
+        """
+        One robot's mode and target (2,)
+        """
+    def set_robots(self, positions: typing.Any, modes: typing.Any, targets: typing.Any) -> None:
+        """
+        Positions (N, 2), modes (N,) in 0..3, targets (N, 2)
+        """
+    def set_snr(self, snr_db: typing.Any, threshold: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        True SNR map (dB), (nx, ny); delivered iff snr_db at the robot's cell >= threshold
+        """
+    def step(self) -> int:
+        ...
+    def targets(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
+        ...
+    def time(self) -> float:
+        ...
+    @property
+    def config(self) -> MissionConfig:
+        ...
+    @property
+    def grid(self) -> Grid:
+        ...
+def fit_mle(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, n_starts: typing.SupportsInt | typing.SupportsIndex, max_evaluations: typing.SupportsInt | typing.SupportsIndex, xtol_rel: typing.SupportsFloat | typing.SupportsIndex, lower: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], upper: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[ChannelParams, dict]:
+    """
+    Maximum-likelihood channel fit: (params, report)
+    """
+def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, n_bins: typing.SupportsInt | typing.SupportsIndex, max_distance: typing.SupportsFloat | typing.SupportsIndex, min_pairs: typing.SupportsInt | typing.SupportsIndex) -> tuple[ChannelParams, dict]:
+    """
+    The authors' weighted least-squares channel fit: (params, report)
+    """
+__version__: str = '0.1.0'
