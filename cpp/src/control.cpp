@@ -138,25 +138,52 @@ Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
   best.q = xi;
   double best_score = -std::numeric_limits<double>::infinity();
   const int nx = g.nx(), ny = g.ny();
-  for (int i = 0; i < nx; ++i) {
-    const double dx = g.cx(i) - xi.x();
-    const double dx2 = dx * dx;
-    const double* I = info.data() + g.flat(i, 0);
-    const double* L = lambda_bar.data() + g.flat(i, 0);
-    for (int j = 0; j < ny; ++j) {
-      // exp(-varsigma d) <= 1, so a cell with lambda_bar <= the best score cannot beat it
-      // (ties keep the lower flat index): skip its exp.
-      if (!(L[j] > best_score)) continue;
-      if (!(1.0 / I[j] > Pbar)) continue;
-      const double dy = g.cy(j) - xi.y();
-      const double score = L[j] * std::exp(-varsigma * std::sqrt(dx2 + dy * dy));
-      if (score > best_score) {
-        best_score = score;
-        best.cell = g.flat(i, j);
-        best.q = Eigen::Vector2d(g.cx(i), g.cy(j));
-        best.found = true;
-      }
+  // Since lambda_bar <= 1, a cell at distance d scores at most exp(-varsigma d): visit rows
+  // and, within a row, cells outward from the robot and stop on each side once that bound
+  // falls below the best score (ties keep the lowest flat index, as a full scan would).
+  const int ic = std::clamp(static_cast<int>(std::floor((xi.x() - g.x0()) / g.cell())), 0, nx - 1);
+  const int jc = std::clamp(static_cast<int>(std::floor((xi.y() - g.y0()) / g.cell())), 0, ny - 1);
+  auto consider = [&](int i, int j, double dx2) {
+    const long f = g.flat(i, j);
+    const double lam = lambda_bar.data()[f];
+    if (lam < best_score || !(1.0 / info.data()[f] > Pbar)) return;
+    const double dy = g.cy(j) - xi.y();
+    const double score = lam * std::exp(-varsigma * std::sqrt(dx2 + dy * dy));
+    if (score > best_score || (score == best_score && best.found && f < best.cell)) {
+      best_score = score;
+      best.cell = f;
+      best.q = Eigen::Vector2d(g.cx(i), g.cy(j));
+      best.found = true;
     }
+  };
+  auto bound = [&](double d) { return std::exp(-varsigma * d); };
+  auto row = [&](int i) -> bool {  // false once no cell of the row can reach the best
+    const double dx = g.cx(i) - xi.x();
+    if (bound(std::abs(dx)) < best_score) return false;
+    const double dx2 = dx * dx;
+    bool lo = true, hi = true;
+    for (int s = 0; lo || hi; ++s) {
+      if (lo) {
+        const int j = jc - s;
+        const double dy = g.cy(j) - xi.y();
+        if (j < 0 || bound(std::sqrt(dx2 + dy * dy)) < best_score) lo = false;
+        else consider(i, j, dx2);
+      }
+      if (hi && s > 0) {
+        const int j = jc + s;
+        const double dy = g.cy(std::min(j, ny - 1)) - xi.y();
+        if (j >= ny || bound(std::sqrt(dx2 + dy * dy)) < best_score) hi = false;
+        else consider(i, j, dx2);
+      }
+      if (s == 0 && jc + 1 >= ny) hi = false;
+    }
+    return true;
+  };
+  bool left = true, right = true;
+  for (int s = 0; left || right; ++s) {
+    if (left) left = ic - s >= 0 && row(ic - s);
+    if (right && s > 0) right = ic + s < nx && row(ic + s);
+    if (s == 0 && ic + 1 >= nx) right = false;
   }
   return best;
 }

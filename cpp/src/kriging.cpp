@@ -53,6 +53,20 @@ Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Ba
       << " of " << m << "); samples at (nearly) the same position need a nugget omega2 > 0";
     throw std::domain_error(s.str());
   }
+  // Rounding can let an exactly singular U (duplicate positions, no nugget) through the
+  // factorisation with a pivot at rounding level; refuse it rather than predict garbage.
+  const double sill = params.zeta2 + params.omega2;
+  const Eigen::Index worst = [&] {
+    Eigen::Index k;
+    chol.diagonal().cwiseAbs2().minCoeff(&k);
+    return k;
+  }();
+  if (chol(worst, worst) * chol(worst, worst) < 1e-12 * sill) {
+    std::ostringstream s;
+    s << "the sample covariance U is numerically singular at sample " << worst
+      << ": samples at (nearly) the same position need a nugget omega2 > 0";
+    throw std::domain_error(s.str());
+  }
   chol.triangularView<Eigen::StrictlyUpper>().setZero();
   Vector r(m);
   for (Eigen::Index i = 0; i < m; ++i)

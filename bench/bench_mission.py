@@ -1,0 +1,219 @@
+"""Robot-steps per second of the mission loop: the compiled kernel against NumPy.
+
+Measured in one run, on this machine:
+
+(a) ``commfield._core.Mission.advance`` alone on the paper's scenario (N = 2, 200 x 200
+    cells, d_max = 5 m, h = 0.5 m): every robot in mode 1 (eps1 = 0, so a robot stalls only
+    where f = 0; it is then sent to its Eq. (12) destination), one long ``advance``; only
+    the time inside ``advance`` counts;
+(b) the full Python-driven ``commfield.simulation.run`` on the paper's scenario: its
+    ``loop_seconds`` attribute (the event loop alone) over ``n_steps * N``;
+(c) the same loop driving ``NumpyMission`` (``bench/numpy_mission.py``), a straightforward
+    NumPy version of the kernel, on a shorter run, beside the compiled kernel on that same
+    short run;
+(d) a 16-robot, 1000 x 1000-cell scenario (500 m x 500 m at h = 0.5 m) through the core,
+    both the Python-driven loop and the kernel alone.
+
+Usage: ``python bench/bench_mission.py [--quick]``. A benchmark, not a test: it asserts
+nothing about time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+import types
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import commfield._core as core  # noqa: E402
+
+if not hasattr(core, "Mission"):
+    sys.exit("commfield._core has no Mission kernel in this build; run `make setup` first")
+
+import commfield.simulation as sim  # noqa: E402
+from commfield.scenario import Scenario  # noqa: E402
+from numpy_mission import NumpyMission  # noqa: E402
+
+
+def kernel_alone(world: Any, n_steps: int, repeat: int) -> dict[str, Any]:
+    """Rate of Mission.advance with every robot in mode 1 (best of ``repeat``)."""
+    sc = world.scenario
+    best = np.inf
+    steps = 0
+    for _ in range(repeat):
+        cfg = sim.mission_config(sc)
+        cfg.n_steps = n_steps
+        cfg.eps1 = 0.0
+        cfg.record_every = max(1, n_steps // 10_000)
+        m = core.Mission(world.grid._core, cfg)
+        m.set_field(world.field)
+        m.set_snr(world.truth.snr_db, sc.channel.threshold)
+        m.set_connectivity(world.lambda_bar, world.lambda_grad[..., 0].copy(),
+                           world.lambda_grad[..., 1].copy())
+        starts = np.array(sc.robots.start, dtype=np.float64)
+        m.set_robots(starts, np.ones(len(starts), dtype=np.int32), starts)
+        inside = 0.0
+        while True:
+            t0 = time.perf_counter()
+            events = m.advance(n_steps)
+            inside += time.perf_counter() - t0
+            if any(kind == "end" for _, kind in events) or m.step() >= n_steps:
+                break
+            # Keep every robot busy: a stalled robot goes to its destination, then mode 1 again.
+            for r, kind in events:
+                if kind == "stalled":
+                    q, found = m.destinations([r])
+                    if bool(np.asarray(found)[0]):
+                        m.set_robot(r, 2, np.asarray(q)[0])
+                    else:
+                        m.set_robot(r, 0, np.asarray(m.positions())[r])
+                elif kind in ("arrived", "gradient", "wait_check"):
+                    m.set_robot(r, 1, np.asarray(m.positions())[r])
+        best = min(best, inside)
+        steps = m.step()
+        modes = np.asarray(m.history()["mode"])
+    return dict(seconds=best, robot_steps=steps * sc.n_robots,
+                mode1_share=float((modes == 1).mean()))
+
+
+class TimedMission(core.Mission):  # type: ignore[misc]
+    """The compiled kernel, with the wall time spent inside ``advance`` added up."""
+
+    seconds = 0.0
+
+    def advance(self, max_steps: int) -> Any:
+        t0 = time.perf_counter()
+        try:
+            return super().advance(max_steps)
+        finally:
+            TimedMission.seconds += time.perf_counter() - t0
+
+
+def loop_rate(sc: Scenario, repeat: int, mission_cls: Any = None, world: Any = None) -> dict[str, Any]:
+    """Rate of the Python-driven loop of commfield.simulation.run (best of ``repeat``).
+
+    ``mission_cls`` replaces the compiled kernel in the loop (default: the compiled kernel,
+    timed inside ``advance`` as well); ``world`` (from ``build_world``) saves rebuilding the
+    channel, its fit and the maps on every run (they lie outside the timed loop either way).
+    """
+    if not hasattr(sim, "_kernel"):
+        raise RuntimeError("commfield.simulation has no _kernel hook to swap the kernel")
+    patches: dict[str, Any] = {}
+    if mission_cls is not None:
+        patches["_kernel"] = lambda: (types.SimpleNamespace, mission_cls)
+    else:
+        patches["_kernel"] = lambda: (core.MissionConfig, TimedMission)
+    if world is not None:
+        patches["build_world"] = lambda s, field=None: dataclasses.replace(world, scenario=s)
+    saved = {k: getattr(sim, k) for k in patches}
+    for k, v in patches.items():
+        setattr(sim, k, v)
+    try:
+        best: dict[str, Any] | None = None
+        for _ in range(repeat):
+            TimedMission.seconds = 0.0
+            t0 = time.perf_counter()
+            ds = sim.run(sc).dataset
+            total = time.perf_counter() - t0
+            res = dict(seconds=float(ds.attrs["loop_seconds"]),
+                       robot_steps=int(ds.attrs["n_steps"]) * int(ds.attrs["n_robots"]),
+                       total_seconds=total, n_events=int(ds.attrs.get("n_events", -1)),
+                       advance_seconds=TimedMission.seconds if mission_cls is None else np.nan,
+                       final_mean_P=float(ds["mean_P"].values[-1]))
+            if best is None or res["seconds"] < best["seconds"]:
+                best = res
+    finally:
+        for k, v in saved.items():
+            setattr(sim, k, v)
+    assert best is not None
+    return best
+
+
+def big_scenario(T: float) -> Scenario:
+    """16 robots on 500 m x 500 m at 0.5 m cells (10^6 cells), base in the middle."""
+    g = (np.arange(4) + 0.5) * 125.0
+    starts = [[float(x), float(y)] for x in g for y in g]
+    return Scenario.paper().replace(**{
+        "workspace.size": [500.0, 500.0],
+        "channel.base": [250.0, 250.0],
+        "channel.K_PL": 75.0,
+        # Kriging 0.5 % of 10^6 cells (5000 samples) is a study of its own; this measures the loop.
+        "learning.method": "truth",
+        "learning.sample_fraction": 0.0005,
+        "robots.start": starts,
+        "run.T": T,
+    })
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="shorter runs, one repetition")
+    args = ap.parse_args(argv)
+    quick = args.quick
+    repeat = 1 if quick else 3
+    paper = Scenario.paper()
+    rows: list[tuple[str, dict[str, Any]]] = []
+
+    def report(name: str, res: dict[str, Any]) -> None:
+        res["rate"] = res["robot_steps"] / res["seconds"]
+        rows.append((name, res))
+        print(f"  {name}: {res['robot_steps']} robot-steps in {res['seconds']:.4g} s "
+              f"= {res['rate']:,.0f} /s", flush=True)
+
+    print(f"paper scenario: N = {paper.n_robots}, grid {round(paper.workspace.size[0] / paper.workspace.cell)}"
+          f" x {round(paper.workspace.size[1] / paper.workspace.cell)}, dmax = {paper.sensing.dmax} m, "
+          f"T = {paper.run.T} s ({paper.n_steps} steps)", flush=True)
+    world = sim.build_world(paper)
+    a = kernel_alone(world, 20_000 if quick else 100_000, repeat)
+    report("(a) core advance alone, paper, mode 1", a)
+    b = loop_rate(paper, repeat, world=world)
+    report(f"(b) Python loop + core, paper run ({b['n_events']} events)", b)
+    b_in = dict(seconds=b["advance_seconds"], robot_steps=b["robot_steps"])
+    report("(b) of which inside Mission.advance", b_in)
+    # The NumPy kernel on the whole paper run takes seconds; --quick shortens it.
+    short = paper.replace(**{"run.T": 60.0}) if quick else paper
+    c_core = b if not quick else loop_rate(short, repeat, world=world)
+    if quick:
+        report(f"(c) Python loop + core, paper T = {short.run.T:g} s", c_core)
+    c_np = loop_rate(short, 1, NumpyMission, world=world)
+    report(f"(c) Python loop + NumPy, paper T = {short.run.T:g} s", c_np)
+
+    T_big = 5.0 if quick else 60.0
+    big = big_scenario(T_big)
+    t0 = time.perf_counter()
+    big_world = sim.build_world(big)
+    t_build = time.perf_counter() - t0
+    d = loop_rate(big, 1, world=big_world)
+    report(f"(d) Python loop + core, 16 robots, 1000 x 1000, T = {T_big:g} s ({d['n_events']} events)", d)
+    d_in = dict(seconds=d["advance_seconds"], robot_steps=d["robot_steps"])
+    report("(d) of which inside Mission.advance", d_in)
+    d_alone = kernel_alone(big_world, big.n_steps, 1)
+    report("(d) core advance alone, 16 robots, 1000 x 1000, mode 1", d_alone)
+    print(f"  (d) building the world (channel, kriging of lambda_bar on 10^6 cells): {t_build:.1f} s",
+          flush=True)
+
+    print()
+    width = max(len(n) for n, _ in rows)
+    print(f"{'case':<{width}}  {'robot-steps':>12}  {'seconds':>9}  {'robot-steps/s':>14}")
+    for name, res in rows:
+        print(f"{name:<{width}}  {res['robot_steps']:>12}  {res['seconds']:>9.4g}  {res['rate']:>14,.0f}")
+    print()
+    print(f"core / NumPy, same loop, same run (T = {short.run.T:g} s): {c_core['rate'] / c_np['rate']:8.1f} x")
+    print(f"Python-driven loop / core advance alone, all mode 1 (paper):          {b['rate'] / a['rate']:6.2f}")
+    print(f"Python-driven loop / its own time inside advance (paper):            {b['rate'] / b_in['rate']:6.2f}")
+    print(f"Python-driven loop / core advance alone, all mode 1 (16, 10^6 cells): {d['rate'] / d_alone['rate']:6.2f}")
+    print(f"Python-driven loop / its own time inside advance (16, 10^6 cells):   {d['rate'] / d_in['rate']:6.2f}")
+    print("(a mode-1 step costs more than a mode-2/3 one, and a step outside C skips the filters:")
+    print(" 'its own time inside advance' compares the loop with the kernel on the same steps)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
