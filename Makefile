@@ -15,7 +15,7 @@ OUT ?= out
 .PHONY: run test setup cpp-tests sanitize bench clean
 
 run: $(INSTALLED)
-	$(VENV)/bin/commfield fit examples/measurements.csv --base 10,10 --base-height 0.5 --threshold 25 --out $(OUT)/fit
+	$(VENV)/bin/commfield run --out $(OUT)/paper
 
 test: $(INSTALLED) cpp-tests
 	bash scripts/test.sh

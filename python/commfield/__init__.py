@@ -18,6 +18,9 @@ from . import _core  # noqa: E402
 from .channel import ChannelParams, ChannelTruth, shadowing_field, simulate_channel
 from .grid import Grid
 from .model import BoundWarning, ChannelModel, FitReport, NuggetWarning
+from .scenario import Scenario
+from .simulation import Run, load_run, run
+from .strategies import CommunicationAware, Oblivious, Strategy, get_strategy, register_strategy
 
 __version__: str = _core.__version__
 
@@ -26,10 +29,19 @@ __all__ = [
     "ChannelModel",
     "ChannelParams",
     "ChannelTruth",
+    "CommunicationAware",
     "FitReport",
     "Grid",
     "NuggetWarning",
+    "Oblivious",
+    "Run",
+    "Scenario",
+    "Strategy",
     "__version__",
+    "get_strategy",
+    "load_run",
+    "register_strategy",
+    "run",
     "shadowing_field",
     "simulate_channel",
 ]

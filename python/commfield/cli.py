@@ -127,12 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--out", default="out/fit", metavar="DIR", help="output directory, default out/fit")
     fit.set_defaults(func=cmd_fit)
 
-    try:
-        from . import cli_mission
-    except ImportError:  # the mission commands are optional while they are being built
-        cli_mission = None  # type: ignore[assignment]
-    if cli_mission is not None:
-        cli_mission.add_parsers(sub)
+    from . import cli_mission
+
+    cli_mission.add_parsers(sub)
     return parser
 
 

@@ -1,0 +1,704 @@
+"""Mission scenarios: every parameter of a run, its unit and its default, in one place.
+
+A :class:`Scenario` is a frozen tree of dataclasses, one per TOML section::
+
+    seed = 7                 # the root seed of every random draw
+    strategy = "aware"       # planner: "aware" or "oblivious" (or a registered one)
+
+    [workspace]  size, cell, origin
+    [channel]    K_PL, n_PL, zeta2, beta, omega2, base, base_height, threshold
+    [learning]   method, sample_fraction
+    [sensing]    alpha, dmax, P0
+    [controller] kappa1, kappa2, rho, eps1, Pbar, varsigma, speed_limit, arrive_tol,
+                 switching, wait_distance, wait_check, stall_window, stall_distance,
+                 max_wait
+    [robots]     start
+    [field]      kind, seed, n_bumps, amplitude, width_min, width_max, mean, variance,
+                 length, path
+    [links]      kind, radius, K, n, sigma, threshold
+    [run]        T, dt, record_every
+
+The field docstrings below (``_param(..., doc=..., unit=...)``) are the reference for
+each key; :meth:`Scenario.parameters` lists them and :func:`docs_table` renders them
+as a Markdown table (``commfield scenario docs``).
+
+The defaults are the paper's Sec. IV (N = 2 robots, 100 m x 100 m, fusion center at
+(10 m, 10 m) at 0.5 m height, K_PL = 60 dB, n_PL = 2, zeta^2 = 20 dB^2, beta = 50 m,
+no multipath, threshold 25 dB, Psi(d) = 0.04 (d^2 - 25)^2, kappa1 = 0.5, kappa2 = 5,
+rho = 10^4, P(q, 0) = 1, 0.5 % of the cells sampled) plus our choices for what the
+paper leaves open (cell size, dt, T, eps1, Pbar, varsigma, the wait rule, start
+positions, the field s, the robot-robot links, the seed). Those choices, and why:
+
+- h = 0.5 m, dt = 0.1 s: a robot moves kappa1 dt = 5 cm per step, a tenth of a cell;
+  the filter is exact for any dt.
+- T = 600 s: two robots sweeping ~8 m wide swaths at 0.5 m/s explore most of a
+  connected region of 30-60 % of W in that time (measured: see the tests).
+- Pbar = 0.05 (P reduced 20-fold counts as explored), eps1 = 1 (f of Eq. 9 is ~10^2
+  over a fresh disk and falls below 1 once the cells around are nearly explored; where
+  lambda-bar is flat, inside C or far outside it, the connectivity term is below 1 too,
+  which is the paper's case for modes 2/3), varsigma = 0.05 1/m (a cell of certain
+  connectivity 10 m farther beats one of 60 % connectivity), wait distance 2.5 m
+  (dmax / 2), speed limit none (Eq. 13 as written).
+- Robot-robot links: fading with the channel's own path loss and shadowing spread.
+- seed = 36: a realisation like the paper's Fig. 4 (the fusion center's patch, a
+  second patch far right, robot 2 starting outside C).
+
+Seeds
+-----
+One root ``seed`` fixes a run bit for bit. :meth:`Scenario.seeds` spawns it with
+``numpy.random.SeedSequence(seed).spawn(4)``; the children are, in this order:
+
+0. ``"channel"`` - the true channel (shadowing and multipath draws),
+1. ``"samples"`` - which cells are sampled for channel learning,
+2. ``"field"``   - the built-in field s(q) (unless ``field.seed >= 0`` fixes it apart),
+3. ``"mission"`` - the mission kernel's generator: observation noise of the filter and
+   the robot-robot link draws (its first 64-bit word is the kernel's seed).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import MISSING, dataclass, fields
+from dataclasses import field as _field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import tomllib
+
+__all__ = [
+    "SEED_CHILDREN",
+    "ChannelSection",
+    "ControllerSection",
+    "FieldSection",
+    "LearningSection",
+    "LinksSection",
+    "RobotsSection",
+    "RunSection",
+    "Scenario",
+    "SensingSection",
+    "Workspace",
+    "docs_table",
+]
+
+#: Names of the children of the root seed, in spawn order (see the module docstring).
+SEED_CHILDREN = ("channel", "samples", "field", "mission")
+
+_SEED_MAX = 2**63 - 1  # TOML integers are signed 64-bit
+
+
+def _param(
+    default: Any,
+    doc: str,
+    unit: str = "",
+    *,
+    kind: str = "float",
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
+    """A scenario parameter: default, one-line doc, unit and the allowed values.
+
+    ``kind`` is one of ``float``, ``int``, ``str``, ``bool``, ``xy`` (an (x, y) pair of
+    floats) or ``xy_list`` (a non-empty list of pairs); the bounds apply to numbers and
+    to each coordinate of pairs.
+    """
+    meta = {"doc": doc, "unit": unit, "kind": kind, "gt": gt, "ge": ge, "lt": lt, "le": le,
+            "choices": choices}
+    return _field(default=default, metadata=meta)
+
+
+def _range_text(meta: dict[str, Any]) -> str:
+    kind = meta["kind"]
+    noun = {"float": "a number", "int": "an integer", "str": "a string", "bool": "true or false",
+            "xy": "an [x, y] pair of numbers", "xy_list": "a list of [x, y] pairs"}[kind]
+    if meta["choices"] is not None:
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    conds = []
+    lo = ("> ", meta["gt"]) if meta["gt"] is not None else ((">= ", meta["ge"]) if meta["ge"] is not None else None)
+    hi = ("< ", meta["lt"]) if meta["lt"] is not None else (("<= ", meta["le"]) if meta["le"] is not None else None)
+    for b in (lo, hi):
+        if b is not None:
+            conds.append(f"{b[0]}{b[1]}" if kind == "int" else f"{b[0]}{b[1]:g}")
+    each = " (each coordinate)" if kind in ("xy", "xy_list") and conds else ""
+    text = noun + (" " + " and ".join(conds) + each if conds else "")
+    if meta["unit"]:
+        text += f", in {meta['unit']}"
+    return text
+
+
+def _bad(path: str, value: Any, meta: dict[str, Any], why: str = "") -> ValueError:
+    why = f" ({why})" if why else ""
+    return ValueError(f"scenario key '{path}' = {value!r} is not allowed{why}; allowed: {_range_text(meta)}")
+
+
+def _check_number(path: str, raw: Any, x: float, meta: dict[str, Any]) -> None:
+    if not math.isfinite(x):
+        raise _bad(path, raw, meta, "not finite")
+    if (
+        (meta["gt"] is not None and not x > meta["gt"])
+        or (meta["ge"] is not None and not x >= meta["ge"])
+        or (meta["lt"] is not None and not x < meta["lt"])
+        or (meta["le"] is not None and not x <= meta["le"])
+    ):
+        raise _bad(path, raw, meta, "out of range")
+
+
+def _as_float(path: str, raw: Any, v: Any, meta: dict[str, Any]) -> float:
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise _bad(path, raw, meta, "not a number")
+    x = float(v)
+    _check_number(path, raw, x, meta)
+    return x
+
+
+def _coerce(path: str, value: Any, meta: dict[str, Any]) -> Any:
+    """Check ``value`` against a parameter's kind and bounds; return its canonical form."""
+    kind = meta["kind"]
+    if kind == "float":
+        return _as_float(path, value, value, meta)
+    if kind == "int":
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise _bad(path, value, meta, "not an integer")
+        i = int(value)
+        _check_number(path, value, i, meta)
+        return i
+    if kind == "bool":
+        if not isinstance(value, (bool, np.bool_)):
+            raise _bad(path, value, meta, "not a boolean")
+        return bool(value)
+    if kind == "str":
+        if not isinstance(value, str):
+            raise _bad(path, value, meta, "not a string")
+        if meta["choices"] is not None and value not in meta["choices"]:
+            raise _bad(path, value, meta)
+        return value
+    if kind == "xy":
+        return _as_pair(path, value, value, meta)
+    if kind == "xy_list":
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) == 0:
+            raise _bad(path, value, meta, "not a non-empty list")
+        return tuple(_as_pair(path, value, p, meta) for p in value)
+    raise AssertionError(kind)  # pragma: no cover
+
+
+def _as_pair(path: str, raw: Any, v: Any, meta: dict[str, Any]) -> tuple[float, float]:
+    if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") or len(v) != 2:
+        raise _bad(path, raw, meta, "not an [x, y] pair")
+    return (_as_float(path, raw, v[0], meta), _as_float(path, raw, v[1], meta))
+
+
+@dataclass(frozen=True)
+class _Section:
+    """A TOML section: checks and canonicalises its values on construction."""
+
+    _name: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, _coerce(f"{self._name}.{f.name}", getattr(self, f.name), dict(f.metadata)))
+
+    @classmethod
+    def _from_dict(cls, d: Any) -> Any:
+        if not isinstance(d, dict):
+            raise ValueError(
+                f"scenario key '{cls._name}' must be a table ([{cls._name}] with keys "
+                f"{', '.join(cls.keys())}), got {d!r}"
+            )
+        unknown = [k for k in d if k not in cls.keys()]
+        if unknown:
+            raise ValueError(
+                f"unknown scenario key '{cls._name}.{unknown[0]}'; allowed keys in "
+                f"[{cls._name}]: {', '.join(cls.keys())}"
+            )
+        return cls(**d)
+
+    @classmethod
+    def keys(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: _plain(getattr(self, f.name)) for f in fields(self)}
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    return v
+
+
+@dataclass(frozen=True)
+class Workspace(_Section):
+    """The workspace W: a rectangle of square cells."""
+
+    _name: ClassVar[str] = "workspace"
+    size: tuple[float, float] = _param((100.0, 100.0), "width and height of W (paper: 100 m x 100 m); whole numbers of cells", "m", kind="xy", gt=0)
+    cell: float = _param(0.5, "side h of a grid cell (not in the paper)", "m", gt=0)
+    origin: tuple[float, float] = _param((0.0, 0.0), "lower-left corner of W", "m", kind="xy")
+
+
+@dataclass(frozen=True)
+class ChannelSection(_Section):
+    """The true channel to the fusion center (paper Sec. II-A, IV) and the packet threshold."""
+
+    _name: ClassVar[str] = "channel"
+    K_PL: float = _param(60.0, "path-loss intercept K_PL", "dB")
+    n_PL: float = _param(2.0, "path-loss exponent n_PL", "", gt=0)
+    zeta2: float = _param(20.0, "shadowing variance zeta^2", "dB^2", gt=0)
+    beta: float = _param(50.0, "shadowing decorrelation distance beta", "m", gt=0)
+    omega2: float = _param(0.0, "multipath variance omega^2 (paper: negligible)", "dB^2", ge=0)
+    base: tuple[float, float] = _param((10.0, 10.0), "fusion-center position q_b", "m", kind="xy")
+    base_height: float = _param(0.5, "fusion-center antenna height", "m", gt=0)
+    threshold: float = _param(25.0, "packet-drop threshold Upsilon_TH (Eq. 2)", "dB")
+
+
+@dataclass(frozen=True)
+class LearningSection(_Section):
+    """Channel learning from SNR samples (Eq. 4): the robots' channel assessment."""
+
+    _name: ClassVar[str] = "learning"
+    method: str = _param(
+        "mle",
+        "'mle' (joint maximum likelihood), 'wls' (the authors' estimator) or 'truth' "
+        "(the true parameters, kriging the same samples)",
+        kind="str", choices=("mle", "wls", "truth"),
+    )
+    sample_fraction: float = _param(0.005, "share of the cells sampled before the mission (paper: 0.5 %)", "", gt=0, le=1)
+
+
+@dataclass(frozen=True)
+class SensingSection(_Section):
+    """Sensing Psi(d) = alpha (d^2 - dmax^2)^2 for d < dmax (paper Sec. IV) and the prior."""
+
+    _name: ClassVar[str] = "sensing"
+    alpha: float = _param(0.04, "sensing gain alpha of Psi", "1/(m^4 s)", gt=0)
+    dmax: float = _param(5.0, "sensing radius d_max", "m", gt=0)
+    P0: float = _param(1.0, "initial error variance P(q, 0) everywhere", "field units^2", gt=0)
+
+
+@dataclass(frozen=True)
+class ControllerSection(_Section):
+    """The switching controller (Eqs. 8-13, Fig. 2) and its switching rule."""
+
+    _name: ClassVar[str] = "controller"
+    kappa1: float = _param(0.5, "mode-1 speed kappa1 (Eq. 8)", "m/s", gt=0)
+    kappa2: float = _param(5.0, "mode-2 gain kappa2 (Eq. 13)", "1/s", gt=0)
+    rho: float = _param(10000.0, "weight rho of the connectivity term of Eq. (9)", "", ge=0)
+    eps1: float = _param(1.0, "leave mode 1 when ||f|| < eps1 (Sec. III-B); f of Eq. (9) is ~10^2 over a fresh disk", "", ge=0)
+    Pbar: float = _param(0.05, "explored threshold P-bar of Phi and U_l (Eq. 11); a cell is explored when P < Pbar", "field units^2", gt=0)
+    varsigma: float = _param(0.05, "distance weight psi(d) = exp(-varsigma d) of Eq. (12)", "1/m", gt=0)
+    speed_limit: float = _param(0.0, "mode-2 speed limit; 0 = none (the paper's Eq. 13)", "m/s", ge=0)
+    arrive_tol: float = _param(0.25, "mode 2 ends when the robot is this close to q*", "m", gt=0)
+    switching: str = _param(
+        "hysteresis",
+        "'hysteresis': stay in mode 2 until q* is reached; 'paper': leave mode 2 as soon "
+        "as ||f|| >= eps1 (literally Sec. III-B; can chatter)",
+        kind="str", choices=("hysteresis", "paper"),
+    )
+    wait_distance: float = _param(2.5, "mode 3 (wait) instead of mode 2 when q* is closer than this", "m", ge=0)
+    wait_check: float = _param(1.0, "a waiting robot re-computes q* this often", "s", gt=0)
+    stall_window: float = _param(
+        5.0,
+        "progress guard: a mode-1 robot that moved less than stall_distance in this long is "
+        "treated as stalled (the discrete normalised step of Eq. 8 dithers about a point "
+        "where continuous time would reach ||f|| < eps1); 0 = off",
+        "s", ge=0,
+    )
+    stall_distance: float = _param(0.5, "progress guard distance (see stall_window)", "m", gt=0)
+    max_wait: float = _param(
+        20.0,
+        "wait guard: a robot that waited this long, or got no packet through since it "
+        "began waiting, goes to the best unexplored cell at least wait_distance away",
+        "s", gt=0,
+    )
+
+
+@dataclass(frozen=True)
+class RobotsSection(_Section):
+    """The robots: N = number of start positions."""
+
+    _name: ClassVar[str] = "robots"
+    start: tuple[tuple[float, float], ...] = _param(
+        ((15.0, 15.0), (95.0, 95.0)),
+        "start positions [[x, y], ...], one per robot; N = their number (default: robot 1 "
+        "beside the fusion center, inside C; robot 2 in the far corner, outside C on the "
+        "default seed and on most others)",
+        "m", kind="xy_list",
+    )
+
+
+@dataclass(frozen=True)
+class FieldSection(_Section):
+    """The field s(q) the robots estimate (paper Fig. 3 is not given: built-ins or a file)."""
+
+    _name: ClassVar[str] = "field"
+    kind: str = _param("bumps", "'bumps' (Gaussian bumps), 'gaussian_random' or 'file' (a .npy map)", kind="str",
+                       choices=("bumps", "gaussian_random", "file"))
+    seed: int = _param(-1, "seed of the built-in field; -1 = the root seed's 'field' child", kind="int", ge=-1, le=_SEED_MAX)
+    n_bumps: int = _param(6, "bumps: number of bumps", kind="int", ge=1)
+    amplitude: float = _param(1.0, "bumps: largest bump height (heights are uniform in [amplitude/4, amplitude])", "field units", gt=0)
+    width_min: float = _param(8.0, "bumps: smallest bump standard deviation", "m", gt=0)
+    width_max: float = _param(20.0, "bumps: largest bump standard deviation", "m", gt=0)
+    mean: float = _param(0.0, "gaussian_random: mean", "field units")
+    variance: float = _param(1.0, "gaussian_random: variance", "field units^2", gt=0)
+    length: float = _param(20.0, "gaussian_random: correlation length (exponential covariance)", "m", gt=0)
+    path: str = _param("", "file: a .npy array of shape (nx, ny), [i, j] with i along x; relative to the TOML file", kind="str")
+
+
+@dataclass(frozen=True)
+class LinksSection(_Section):
+    """Robot-robot links for sharing observations (Eq. 10): symmetric, redrawn each step."""
+
+    _name: ClassVar[str] = "links"
+    kind: str = _param(
+        "fading",
+        "'fading' (path loss + a fresh Gaussian draw against a threshold), 'disk', 'always' or 'never'",
+        kind="str", choices=("fading", "disk", "always", "never"),
+    )
+    radius: float = _param(30.0, "disk: link range", "m", gt=0)
+    K: float = _param(60.0, "fading: path-loss intercept", "dB")
+    n: float = _param(2.0, "fading: path-loss exponent", "", ge=0)
+    sigma: float = _param(4.47, "fading: standard deviation of the per-step draw", "dB", ge=0)
+    threshold: float = _param(25.0, "fading: linked iff K - 10 n log10(d) + draw >= threshold", "dB")
+
+
+@dataclass(frozen=True)
+class RunSection(_Section):
+    """Time: T = n_steps * dt."""
+
+    _name: ClassVar[str] = "run"
+    T: float = _param(600.0, "operation time T (a whole number of steps)", "s", gt=0)
+    dt: float = _param(0.1, "time step; the filter is exact for any dt, robots are held during a step", "s", gt=0)
+    record_every: int = _param(1, "record the history every this many steps", kind="int", ge=1)
+
+
+_SECTIONS: tuple[tuple[str, type[_Section]], ...] = (
+    ("workspace", Workspace),
+    ("channel", ChannelSection),
+    ("learning", LearningSection),
+    ("sensing", SensingSection),
+    ("controller", ControllerSection),
+    ("robots", RobotsSection),
+    ("field", FieldSection),
+    ("links", LinksSection),
+    ("run", RunSection),
+)
+_SECTION_TYPES = dict(_SECTIONS)
+
+_TOP_META: dict[str, dict[str, Any]] = {
+    "seed": {"doc": "root seed: channel, samples, field and mission all follow from it",
+             "unit": "", "kind": "int", "gt": None, "ge": 0, "lt": None, "le": _SEED_MAX, "choices": None},
+    "strategy": {"doc": "planner: 'aware' (the paper's) or 'oblivious' (lambda-bar = 1, gradient 0)",
+                 "unit": "", "kind": "str", "gt": None, "ge": None, "lt": None, "le": None, "choices": None},
+}
+
+
+def _strategy_names() -> tuple[str, ...]:
+    from .strategies import available_strategies
+
+    return available_strategies()
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines a mission run; see the module docstring for the layout.
+
+    Build one with :meth:`paper` (the defaults), :meth:`from_toml`, :meth:`from_dict`,
+    or change one with :meth:`replace` / :meth:`with_overrides`. Every value is checked
+    on construction: an unknown key or a bad value is a ValueError naming the dotted key.
+    """
+
+    seed: int = 36
+    strategy: str = "aware"
+    workspace: Workspace = _field(default_factory=Workspace)
+    channel: ChannelSection = _field(default_factory=ChannelSection)
+    learning: LearningSection = _field(default_factory=LearningSection)
+    sensing: SensingSection = _field(default_factory=SensingSection)
+    controller: ControllerSection = _field(default_factory=ControllerSection)
+    robots: RobotsSection = _field(default_factory=RobotsSection)
+    field: FieldSection = _field(default_factory=FieldSection)
+    links: LinksSection = _field(default_factory=LinksSection)
+    run: RunSection = _field(default_factory=RunSection)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "seed", _coerce("seed", self.seed, _TOP_META["seed"]))
+        names = _strategy_names()
+        meta = dict(_TOP_META["strategy"], choices=names)
+        object.__setattr__(self, "strategy", _coerce("strategy", self.strategy, meta))
+        for name, typ in _SECTIONS:
+            sec = getattr(self, name)
+            if isinstance(sec, dict):
+                object.__setattr__(self, name, typ._from_dict(sec))
+            elif not isinstance(sec, typ):
+                raise ValueError(f"scenario key '{name}' must be a {typ.__name__} or a table, got {sec!r}")
+        self._check_consistency()
+
+    def _check_consistency(self) -> None:
+        ws = self.workspace
+        for k, extent in enumerate(ws.size):
+            n = round(extent / ws.cell)
+            if n < 1 or abs(n * ws.cell - extent) > 1e-9 * max(extent, 1.0):
+                raise ValueError(
+                    f"scenario key 'workspace.size' = {list(ws.size)!r}: the {'xy'[k]} extent "
+                    f"{extent} m is not a whole number of workspace.cell = {ws.cell} m cells"
+                )
+        x0, y0 = ws.origin
+        x1, y1 = x0 + ws.size[0], y0 + ws.size[1]
+        for k, (x, y) in enumerate(self.robots.start):
+            if not (x0 <= x <= x1 and y0 <= y <= y1):
+                raise ValueError(
+                    f"scenario key 'robots.start' = {[list(p) for p in self.robots.start]!r}: robot {k} "
+                    f"at ({x}, {y}) is outside the workspace [{x0}, {x1}] x [{y0}, {y1}] m"
+                )
+        r = self.run
+        n = round(r.T / r.dt)
+        if n < 1 or abs(n * r.dt - r.T) > 1e-9 * r.T:
+            raise ValueError(
+                f"scenario key 'run.T' = {r.T!r} is not a whole number of run.dt = {r.dt!r} s steps"
+            )
+        f = self.field
+        if f.width_min > f.width_max:
+            raise ValueError(
+                f"scenario key 'field.width_min' = {f.width_min!r} is not allowed; allowed: a "
+                f"number <= field.width_max = {f.width_max!r}"
+            )
+        if f.kind == "file" and not f.path:
+            raise ValueError("scenario key 'field.path' is empty; allowed: a .npy file path (needed by field.kind = 'file')")
+
+    # -- construction ----------------------------------------------------------------
+    @classmethod
+    def paper(cls) -> Scenario:
+        """The paper's Sec. IV scenario with this package's choices for what it leaves open."""
+        return cls()
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any], *, base_dir: str | os.PathLike[str] | None = None) -> Scenario:
+        """A scenario from nested dicts (the TOML layout); missing keys take their defaults.
+
+        ``base_dir`` resolves a relative ``field.path``.
+        """
+        if not isinstance(d, dict):
+            raise ValueError(f"a scenario must be a table of keys, got {type(d).__name__}")
+        allowed = cls.keys()
+        for k in d:
+            if k not in allowed:
+                raise ValueError(f"unknown scenario key '{k}'; allowed: {', '.join(allowed)}")
+        kw: dict[str, Any] = {}
+        for k, v in d.items():
+            if k in _SECTION_TYPES:
+                v = dict(v) if isinstance(v, dict) else v
+                if k == "field" and isinstance(v, dict) and base_dir is not None:
+                    p = v.get("path")
+                    if isinstance(p, str) and p and not os.path.isabs(p):
+                        v["path"] = str(Path(base_dir) / p)
+                kw[k] = _SECTION_TYPES[k]._from_dict(v)
+            else:
+                kw[k] = v
+        return cls(**kw)
+
+    @classmethod
+    def from_toml(cls, source: str | os.PathLike[str]) -> Scenario:
+        """A scenario from a TOML file path or TOML text.
+
+        A ``Path`` (or a one-line string naming an existing file, or ending in
+        ``.toml``) is read as a file; other strings are TOML text. A relative
+        ``field.path`` in a file is taken relative to that file's directory.
+        """
+        base_dir = None
+        if isinstance(source, os.PathLike) or (
+            isinstance(source, str) and "\n" not in source and "=" not in source
+            and (source.endswith(".toml") or Path(source).is_file())
+        ):
+            path = Path(source)
+            try:
+                text = path.read_text(encoding="utf-8")
+            except OSError as err:
+                raise ValueError(f"cannot read scenario file {str(path)!r}: {err.strerror}") from None
+            base_dir = path.resolve().parent
+        elif isinstance(source, str):
+            text = source
+        else:
+            raise ValueError(f"from_toml needs a path or TOML text, got {type(source).__name__}")
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ValueError(f"scenario TOML does not parse: {err}") from None
+        return cls.from_dict(data, base_dir=base_dir)
+
+    # -- access and change -----------------------------------------------------------
+    @classmethod
+    def keys(cls) -> tuple[str, ...]:
+        """Top-level keys: the scalars then the sections."""
+        return ("seed", "strategy") + tuple(n for n, _ in _SECTIONS)
+
+    @classmethod
+    def dotted_keys(cls) -> tuple[str, ...]:
+        """Every settable key as a dotted path (``seed``, ``controller.Pbar``, ...)."""
+        out = ["seed", "strategy"]
+        for name, typ in _SECTIONS:
+            out += [f"{name}.{k}" for k in typ.keys()]
+        return tuple(out)
+
+    def get(self, key: str) -> Any:
+        """The value at a dotted key."""
+        self._check_key(key)
+        obj: Any = self
+        for part in key.split("."):
+            obj = getattr(obj, part)
+        return obj
+
+    @classmethod
+    def _check_key(cls, key: str) -> None:
+        if key not in cls.dotted_keys():
+            sec = key.split(".")[0]
+            if sec in _SECTION_TYPES and "." in key:
+                allowed = ", ".join(f"{sec}.{k}" for k in _SECTION_TYPES[sec].keys())
+            else:
+                allowed = ", ".join(cls.dotted_keys())
+            raise ValueError(f"unknown scenario key '{key}'; allowed: {allowed}")
+
+    def replace(self, **changes: Any) -> Scenario:
+        """A copy with values changed by dotted key: ``s.replace(**{"controller.Pbar": 0.1})``."""
+        d = self.to_dict()
+        for key, value in changes.items():
+            self._check_key(key)
+            parts = key.split(".")
+            target = d
+            for p in parts[:-1]:
+                target = target[p]
+            target[parts[-1]] = _plain(value) if isinstance(value, tuple) else value
+        return Scenario.from_dict(d)
+
+    def with_overrides(self, assignments: list[str] | tuple[str, ...]) -> Scenario:
+        """Apply CLI-style ``key=value`` strings (``--set``); values are TOML scalars or arrays.
+
+        A value that is not valid TOML is taken as a bare string, so ``strategy=oblivious``
+        works as well as ``strategy="oblivious"``.
+        """
+        changes: dict[str, Any] = {}
+        for a in assignments:
+            if "=" not in a:
+                raise ValueError(f"--set needs key=value, got {a!r}")
+            key, text = (s.strip() for s in a.split("=", 1))
+            self._check_key(key)
+            changes[key] = _parse_value(text)
+        return self.replace(**changes)
+
+    # -- output ----------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Nested plain dicts and lists (the TOML layout)."""
+        d: dict[str, Any] = {"seed": self.seed, "strategy": self.strategy}
+        for name, _ in _SECTIONS:
+            d[name] = getattr(self, name).to_dict()
+        return d
+
+    def to_toml(self, *, comments: bool = True) -> str:
+        """TOML text that :meth:`from_toml` reads back to an equal scenario.
+
+        With ``comments`` each key is followed by its unit and description.
+        """
+        lines: list[str] = []
+
+        def emit(key: str, value: Any, meta: dict[str, Any]) -> None:
+            line = f"{key} = {_toml_value(value)}"
+            if comments:
+                unit = f"[{meta['unit']}] " if meta["unit"] else ""
+                line = f"{line:<40} # {unit}{meta['doc']}"
+            lines.append(line)
+
+        if comments:
+            lines.append("# commfield mission scenario (keys, units and defaults: `commfield scenario docs`)")
+        emit("seed", self.seed, _TOP_META["seed"])
+        emit("strategy", self.strategy, _TOP_META["strategy"])
+        for name, typ in _SECTIONS:
+            lines.append("")
+            lines.append(f"[{name}]")
+            sec = getattr(self, name)
+            for f in fields(typ):
+                emit(f.name, getattr(sec, f.name), dict(f.metadata))
+        return "\n".join(lines) + "\n"
+
+    # -- derived quantities --------------------------------------------------------------
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots.start)
+
+    @property
+    def n_steps(self) -> int:
+        """T / dt."""
+        return int(round(self.run.T / self.run.dt))
+
+    def seeds(self) -> dict[str, np.random.SeedSequence]:
+        """The root seed's children by name (:data:`SEED_CHILDREN`); ``field`` honours ``field.seed``."""
+        kids = np.random.SeedSequence(self.seed).spawn(len(SEED_CHILDREN))
+        out = dict(zip(SEED_CHILDREN, kids))
+        if self.field.seed >= 0:
+            out["field"] = np.random.SeedSequence(self.field.seed)
+        return out
+
+    def mission_seed(self) -> int:
+        """The kernel's 64-bit seed: the first word of the ``mission`` child."""
+        return int(self.seeds()["mission"].generate_state(1, dtype=np.uint64)[0])
+
+    @classmethod
+    def parameters(cls) -> list[tuple[str, str, str, str]]:
+        """``(dotted key, default as TOML, unit, description)`` for every parameter."""
+        rows = [
+            ("seed", _toml_value(cls.__dataclass_fields__["seed"].default), "", _TOP_META["seed"]["doc"]),
+            ("strategy", _toml_value(cls.__dataclass_fields__["strategy"].default), "", _TOP_META["strategy"]["doc"]),
+        ]
+        for name, typ in _SECTIONS:
+            for f in fields(typ):
+                default = f.default if f.default is not MISSING else None
+                rows.append((f"{name}.{f.name}", _toml_value(default), f.metadata["unit"], f.metadata["doc"]))
+        return rows
+
+
+def docs_table() -> str:
+    """The parameter reference as a Markdown table (key, default, unit, meaning)."""
+    out = ["| key | default | unit | meaning |", "|---|---|---|---|"]
+    for key, default, unit, doc in Scenario.parameters():
+        out.append(f"| `{key}` | `{default}` | {unit} | {doc.replace('|', chr(92) + '|')} |")
+    return "\n".join(out) + "\n"
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _toml_string(s: str) -> str:
+    out = ['"']
+    for ch in s:
+        if ch == '"':
+            out.append('\\"')
+        elif ch == "\\":
+            out.append("\\\\")
+        elif ch in "\b\t\n\f\r":
+            out.append({"\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    out.append('"')
+    return "".join(out)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        r = repr(v)
+        return r if any(c in r for c in ".en") else r + ".0"
+    if isinstance(v, str):
+        return _toml_string(v)
+    if isinstance(v, (tuple, list)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise ValueError(f"cannot write {v!r} as TOML")

@@ -1,0 +1,450 @@
+"""Planners: which mode each robot is in and where it goes (Sec. III-B, Fig. 2).
+
+The mission kernel (``commfield._core.Mission``) moves the robots by their modes and
+raises an event when a decision is due; a :class:`Strategy` answers the events with
+decisions ``(robot, mode, target)``. The modes:
+
+- 0 ``STOPPED``: stay (nothing left to explore, or after T);
+- 1 ``GRADIENT``: the gradient controller of Eq. (8) with f of Eq. (9);
+- 2 ``GOTO``: go to q* by Eq. (13) (integrated exactly by the kernel);
+- 3 ``WAIT``: the auxiliary mode - stay until the local uncertainty drops.
+
+Events (``(robot, kind)`` pairs): ``"stalled"`` (mode 1 with ||f|| < eps1),
+``"arrived"`` (mode 2 within ``arrive_tol`` of q*), ``"gradient"`` (mode 2 with
+||f|| >= eps1, only under the paper's rule), ``"wait_check"`` (a mode-3 robot, every
+``controller.wait_check`` seconds) and ``"end"`` (t = T).
+
+Write your own planner by subclassing :class:`Strategy` (or any object with the same
+``setup`` / ``on_events`` methods) and pass it to :func:`commfield.run`, or register a
+factory with :func:`register_strategy` to name it in a scenario.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from .grid import Grid
+    from .scenario import Scenario
+
+__all__ = [
+    "SWITCHING_RULES",
+    "CommunicationAware",
+    "Context",
+    "Decision",
+    "Mode",
+    "Oblivious",
+    "Strategy",
+    "available_strategies",
+    "get_strategy",
+    "register_strategy",
+]
+
+SWITCHING_RULES = ("hysteresis", "paper")
+
+
+class Mode(IntEnum):
+    """Robot modes, as the kernel numbers them."""
+
+    STOPPED = 0
+    GRADIENT = 1
+    GOTO = 2
+    WAIT = 3
+
+
+class Decision(NamedTuple):
+    """Put ``robot`` in ``mode`` heading for ``target`` (m); ``None`` = where it is."""
+
+    robot: int
+    mode: int
+    target: tuple[float, float] | None = None
+
+
+@dataclass
+class Context:
+    """What a strategy sees.
+
+    Attributes
+    ----------
+    mission : commfield._core.Mission
+        The kernel: ``positions()``, ``modes()``, ``P_local(k)``, ``delivered_counts()``,
+        ``destinations(robots)``, ``control(k)``, ``set_connectivity(...)``, ...
+    grid : commfield.Grid
+    scenario : commfield.Scenario
+    lambda_bar : ndarray (nx, ny)
+        The channel model's predicted probability of connectivity (Eq. 7).
+    lambda_grad : ndarray (nx, ny, 2)
+        Its gradient (1/m).
+    snr_db : ndarray (nx, ny), optional
+        The true SNR map; strategies should only read it through
+        :meth:`connected_now`, a robot's measurement of its own instantaneous SNR
+        (which the paper assumes each robot has, Sec. III-A).
+    threshold : float
+        The packet threshold (dB).
+    """
+
+    mission: Any
+    grid: Grid
+    scenario: Scenario
+    lambda_bar: NDArray[np.float64]
+    lambda_grad: NDArray[np.float64]
+    snr_db: NDArray[np.float64] | None = None
+    threshold: float = 0.0
+
+    def connected_now(self) -> NDArray[np.bool_]:
+        """Whether each robot's packets reach the fusion center from where it is now (Eq. 2)."""
+        n = self.n_robots
+        if self.snr_db is None:
+            return np.ones(n, dtype=bool)
+        ij = self.grid.cell_of(np.asarray(self.mission.positions(), dtype=np.float64).reshape(n, 2))
+        return np.asarray(self.snr_db[ij[:, 0], ij[:, 1]] >= self.threshold)
+
+    @property
+    def time(self) -> float:
+        """Mission time t (s)."""
+        return float(self.mission.time())
+
+    @property
+    def n_robots(self) -> int:
+        return self.scenario.n_robots
+
+
+class Strategy(ABC):
+    """A planner: answers the kernel's events with mode decisions.
+
+    Call order in :func:`commfield.run`: ``configure(config, scenario)`` before the
+    kernel is built (adjust the kernel's ``MissionConfig``), then ``setup(ctx)`` once
+    (set the planner's connectivity maps with ``ctx.mission.set_connectivity`` and
+    return each robot's first mode), then ``on_events(ctx, events)`` after every step
+    that raised events, until ``"end"``.
+    """
+
+    #: The name recorded in a run.
+    name: str = "custom"
+
+    def configure(self, config: Any, scenario: Scenario) -> None:
+        """Adjust the kernel's configuration before it is built (default: nothing)."""
+
+    @abstractmethod
+    def setup(self, ctx: Context) -> list[Decision]:
+        """Initial decisions (one per robot)."""
+
+    @abstractmethod
+    def on_events(self, ctx: Context, events: Sequence[tuple[int, str]]) -> list[Decision]:
+        """Decisions in answer to one step's events (robots not named keep their mode)."""
+
+    #: If set, :func:`commfield.run` also calls :meth:`on_tick` every this many seconds.
+    tick_seconds: float | None = None
+
+    def on_tick(self, ctx: Context) -> list[Decision]:
+        """Periodic decisions (every ``tick_seconds``; default: none)."""
+        return []
+
+    def describe(self) -> dict[str, Any]:
+        """Settings to record with a run (name and parameters)."""
+        return {"strategy": self.name}
+
+
+@dataclass
+class _Wait:
+    since: float  # s, when the robot entered mode 3
+    delivered: int  # its packet count then
+
+
+class CommunicationAware(Strategy):
+    """The paper's switching strategy (Sec. III-B, Fig. 2) on the predicted lambda-bar.
+
+    Mode 1 runs until the kernel reports ``"stalled"`` (||f|| < eps1). Then q* of
+    Eq. (12) is found over U_l (cells with P_l > Pbar): none left -> mode 0; q* closer
+    than ``wait_distance`` -> mode 3; otherwise mode 2 towards q*.
+
+    Leaving mode 2 (``switching``):
+
+    - ``"hysteresis"`` (default): stay in mode 2 until q* is reached. Once a destination
+      is chosen the robot commits to it, so it cannot chatter between a local maximum
+      of lambda-bar (which the connectivity term of Eq. 9 pulls it back to) and the way
+      to q*.
+    - ``"paper"``: back to mode 1 as soon as ||f|| >= eps1 (the kernel's
+      ``mode2_exit_on_gradient``), or on arrival. Literal Sec. III-B; near a patch
+      boundary it can switch 1 -> 2 -> 1 -> ... without getting anywhere.
+
+    On arrival at q* a robot measures its SNR: connected -> mode 1; not connected ->
+    the spot is remembered as *no-signal* and a new q* is chosen at once (so mode 1,
+    which the paper expects to be connected, starts only where packets get through;
+    the search for a connected spot happens in the transition modes 2 and 3).
+
+    Progress guard (``stall_window``, ``stall_distance``): the kernel moves a mode-1
+    robot a fixed ``kappa1 dt`` along f / ||f|| each step, so near a point where f = 0
+    (e.g. a local maximum of lambda-bar balancing the pull of unexplored cells) it
+    steps back and forth with ||f|| never below eps1, where the continuous-time law
+    would settle and stall. Every ``stall_window`` seconds a robot that has been in
+    mode 1 since the previous check and moved less than ``stall_distance`` is handled
+    as stalled.
+
+    Waiting (mode 3) and its guard: every ``wait_check`` seconds q* is recomputed; if it
+    is now ``wait_distance`` or farther the robot goes (mode 2). If it is still close and
+    either no packet of the robot reached the fusion center since it began to wait
+    (it is disconnected, so its P_l cannot drop by waiting) or it has waited
+    ``max_wait`` seconds, it goes instead to the best cell of Eq. (12) at least
+    ``wait_distance`` away (or to the close q* if there is none). A spot where it
+    waited disconnected is a no-signal spot too.
+
+    No-signal spots: each robot's later destinations skip the cells within
+    ``wait_distance`` (at least one cell) of its no-signal spots, so it does not go back
+    to wait or arrive where its packets were lost.
+
+    Parameters are read from ``scenario.controller`` unless given here.
+    """
+
+    name = "aware"
+
+    def __init__(
+        self,
+        switching: str | None = None,
+        wait_distance: float | None = None,
+        max_wait: float | None = None,
+    ) -> None:
+        if switching is not None and switching not in SWITCHING_RULES:
+            raise ValueError(f"unknown switching rule {switching!r}; allowed: {', '.join(SWITCHING_RULES)}")
+        if wait_distance is not None and not wait_distance >= 0:
+            raise ValueError(f"wait_distance must be >= 0 m, got {wait_distance!r}")
+        if max_wait is not None and not max_wait > 0:
+            raise ValueError(f"max_wait must be > 0 s, got {max_wait!r}")
+        self._switching_arg = switching
+        self._wait_distance_arg = wait_distance
+        self._max_wait_arg = max_wait
+
+    # -- parameters ---------------------------------------------------------------------
+    def _params(self, scenario: Scenario) -> None:
+        c = scenario.controller
+        self.switching = self._switching_arg or c.switching
+        self.wait_distance = c.wait_distance if self._wait_distance_arg is None else self._wait_distance_arg
+        self.max_wait = c.max_wait if self._max_wait_arg is None else self._max_wait_arg
+        self.stall_distance = c.stall_distance
+        self.tick_seconds = c.stall_window if c.stall_window > 0 else None
+        self.Pbar = c.Pbar
+        self.varsigma = c.varsigma
+
+    def configure(self, config: Any, scenario: Scenario) -> None:
+        self._params(scenario)
+        config.mode2_exit_on_gradient = self.switching == "paper"
+
+    def describe(self) -> dict[str, Any]:
+        return {"strategy": self.name, "switching": getattr(self, "switching", self._switching_arg or "")}
+
+    def planner_maps(self, ctx: Context) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The lambda-bar map and its gradient (nx, ny, 2) the planner uses."""
+        return ctx.lambda_bar, ctx.lambda_grad
+
+    # -- decisions ----------------------------------------------------------------------
+    def setup(self, ctx: Context) -> list[Decision]:
+        self._params(ctx.scenario)
+        lam, grad = self.planner_maps(ctx)
+        self._lam = np.ascontiguousarray(lam, dtype=np.float64)
+        ctx.mission.set_connectivity(
+            self._lam, np.ascontiguousarray(grad[..., 0]), np.ascontiguousarray(grad[..., 1])
+        )
+        self._waits: dict[int, _Wait] = {}
+        self._anchor: dict[int, tuple[float, float]] = {}
+        self._excluded: dict[int, NDArray[np.bool_]] = {}
+        self.no_signal_spots: dict[int, list[tuple[float, float]]] = {}
+        self._x = ctx.grid.x()
+        self._y = ctx.grid.y()
+        return [Decision(k, Mode.GRADIENT) for k in range(ctx.n_robots)]
+
+    def on_events(self, ctx: Context, events: Sequence[tuple[int, str]]) -> list[Decision]:
+        out: dict[int, Decision] = {}
+        plan: list[tuple[int, str]] = []
+        arrived = sorted({k for k, kind in events if k >= 0 and kind == "arrived"})
+        connected = ctx.connected_now() if arrived else None
+        for k, kind in events:
+            if k < 0:
+                continue
+            if kind == "gradient" or (kind == "arrived" and connected is not None and connected[k]):
+                out[k] = Decision(k, Mode.GRADIENT)
+                self._anchor.pop(k, None)
+            elif kind == "arrived":
+                self._mark_no_signal(k, ctx)
+                plan.append((k, "stalled"))
+            elif kind in ("stalled", "wait_check"):
+                plan.append((k, kind))
+        plan = [(k, kind) for k, kind in plan if k not in out]
+        out.update(self._plan(ctx, plan))
+        return list(out.values())
+
+    def on_tick(self, ctx: Context) -> list[Decision]:
+        """Progress guard: a robot in mode 1 since the last tick that moved less than
+        ``stall_distance`` is handled as if it had stalled."""
+        in_mode_1 = (np.asarray(ctx.mission.modes()) == int(Mode.GRADIENT)).tolist()
+        pos = np.asarray(ctx.mission.positions(), dtype=np.float64).tolist()
+        plan: list[tuple[int, str]] = []
+        for k, active in enumerate(in_mode_1):
+            if not active:
+                self._anchor.pop(k, None)
+                continue
+            x, y = pos[k]
+            a = self._anchor.get(k)
+            if a is not None and (x - a[0]) ** 2 + (y - a[1]) ** 2 < self.stall_distance**2:
+                plan.append((k, "stalled"))
+            else:
+                self._anchor[k] = (x, y)
+        return list(self._plan(ctx, plan).values())
+
+    def _plan(self, ctx: Context, plan: list[tuple[int, str]]) -> dict[int, Decision]:
+        """Decisions for stalled robots and for waiting robots due a re-check."""
+        out: dict[int, Decision] = {}
+        if not plan:
+            return out
+        robots = [k for k, _ in plan]
+        targets, found = self._destinations(ctx, robots)
+        pos = np.asarray(ctx.mission.positions(), dtype=np.float64)
+        delivered = np.asarray(ctx.mission.delivered_counts())
+        t = ctx.time
+        for r, (k, kind) in enumerate(plan):
+            self._anchor.pop(k, None)
+            if not found[r]:
+                out[k] = Decision(k, Mode.STOPPED)
+                self._waits.pop(k, None)
+                continue
+            q = (float(targets[r, 0]), float(targets[r, 1]))
+            far = float(np.hypot(q[0] - pos[k, 0], q[1] - pos[k, 1])) >= self.wait_distance
+            if far:
+                out[k] = Decision(k, Mode.GOTO, q)
+                self._waits.pop(k, None)
+            elif kind == "stalled":
+                out[k] = Decision(k, Mode.WAIT)
+                self._waits[k] = _Wait(t, int(delivered[k]))
+            else:
+                w = self._waits.setdefault(k, _Wait(t, int(delivered[k])))
+                disconnected = int(delivered[k]) <= w.delivered
+                if disconnected or t - w.since >= self.max_wait - 1e-9:
+                    if disconnected:
+                        self._mark_no_signal(k, ctx)
+                    alt = self._best_cell(ctx, k, pos[k], min_distance=self.wait_distance)
+                    out[k] = Decision(k, Mode.GOTO, alt if alt is not None else q)
+                    self._waits.pop(k, None)
+                # else: keep waiting, no decision.
+        return out
+
+    # -- no-signal spots ------------------------------------------------------------------
+    def _mark_no_signal(self, k: int, ctx: Context) -> None:
+        pos = np.asarray(ctx.mission.positions(), dtype=np.float64)[k]
+        self.no_signal_spots.setdefault(k, []).append((float(pos[0]), float(pos[1])))
+        mask = self._excluded.get(k)
+        if mask is None:
+            mask = self._excluded[k] = np.zeros(ctx.grid.shape, dtype=bool)
+        r = max(self.wait_distance, ctx.grid.cell)
+        # Only the disk's bounding box is touched.
+        i0, i1 = np.searchsorted(self._x, [pos[0] - r, pos[0] + r])
+        j0, j1 = np.searchsorted(self._y, [pos[1] - r, pos[1] + r])
+        dx = self._x[i0:i1, None] - pos[0]
+        dy = self._y[None, j0:j1] - pos[1]
+        mask[i0:i1, j0:j1] |= dx * dx + dy * dy < r * r
+
+    # -- destinations (Eq. 12) ------------------------------------------------------------
+    def _destinations(self, ctx: Context, robots: list[int]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """q* for each robot: the kernel's search; if it lands in the robot's no-signal
+        zone, the same search over the allowed cells (NumPy)."""
+        targets, found = ctx.mission.destinations(robots)
+        targets = np.array(targets, dtype=np.float64).reshape(len(robots), 2)
+        found = np.array(found, dtype=bool).reshape(len(robots))
+        pos = None
+        for r, k in enumerate(robots):
+            mask = self._excluded.get(k)
+            if mask is None or not found[r]:
+                continue
+            i, j = ctx.grid.cell_of(targets[r : r + 1])[0]
+            if not mask[i, j]:
+                continue  # the unrestricted argmax is allowed, so it is the restricted one
+            if pos is None:
+                pos = np.asarray(ctx.mission.positions(), dtype=np.float64)
+            alt = self._best_cell(ctx, k, pos[k], min_distance=0.0)
+            found[r] = alt is not None
+            if alt is not None:
+                targets[r] = alt
+        return targets, found
+
+    def _best_cell(
+        self, ctx: Context, k: int, xi: NDArray[np.float64], min_distance: float
+    ) -> tuple[float, float] | None:
+        """argmax of lambda-bar exp(-varsigma d) over cells with P_k > Pbar, at least
+        ``min_distance`` from xi and outside robot k's no-signal zone (ties: lowest flat
+        index, as the kernel).
+
+        Searched in a growing box around xi: a cell outside a box reaching R from xi is
+        farther than R, so its score is below exp(-varsigma R) (lambda-bar <= 1); once the
+        box's best reaches that bound it is the answer. Whole-array NumPy per box.
+        """
+        P = np.asarray(ctx.mission.P_local(k))
+        mask = self._excluded.get(k)
+        nx, ny = P.shape
+        x, y = self._x, self._y
+        R = max(min_distance, self.wait_distance) + 10.0
+        while True:
+            i0, i1 = int(np.searchsorted(x, xi[0] - R, "left")), int(np.searchsorted(x, xi[0] + R, "right"))
+            j0, j1 = int(np.searchsorted(y, xi[1] - R, "left")), int(np.searchsorted(y, xi[1] + R, "right"))
+            whole = i0 == 0 and j0 == 0 and i1 == nx and j1 == ny
+            dx = x[i0:i1, None] - xi[0]
+            dy = y[None, j0:j1] - xi[1]
+            d = np.sqrt(dx * dx + dy * dy)
+            ok = (P[i0:i1, j0:j1] > self.Pbar) & (d >= min_distance)
+            if mask is not None:
+                ok &= ~mask[i0:i1, j0:j1]
+            if ok.any():
+                score = np.where(ok, self._lam[i0:i1, j0:j1] * np.exp(-self.varsigma * d), -np.inf)
+                a = int(np.argmax(score))
+                bi, bj = divmod(a, j1 - j0)
+                if whole or score[bi, bj] >= np.exp(-self.varsigma * R):
+                    return (float(x[i0 + bi]), float(y[j0 + bj]))
+            elif whole:
+                return None
+            R *= 2.0
+
+
+class Oblivious(CommunicationAware):
+    """The communication-oblivious baseline: the same controller with lambda-bar = 1 and
+    its gradient 0 (the kernel's default maps), so Eq. (9) only spreads the sensing and
+    Eq. (12) picks the nearest unexplored cell. The robots still know whether their own
+    packets get through (the wait guard works as in :class:`CommunicationAware`)."""
+
+    name = "oblivious"
+
+    def planner_maps(self, ctx: Context) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        shape = ctx.grid.shape
+        return np.ones(shape), np.zeros(shape + (2,))
+
+
+_REGISTRY: dict[str, Callable[..., Strategy]] = {
+    "aware": CommunicationAware,
+    "oblivious": Oblivious,
+}
+
+
+def register_strategy(name: str, factory: Callable[..., Strategy]) -> None:
+    """Make ``factory`` available as ``strategy = "<name>"`` in scenarios."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"a strategy name must be a non-empty string, got {name!r}")
+    if not callable(factory):
+        raise ValueError(f"strategy factory for {name!r} must be callable, got {factory!r}")
+    _REGISTRY[name] = factory
+
+
+def available_strategies() -> tuple[str, ...]:
+    """Registered strategy names (``"aware"`` is the default)."""
+    return tuple(_REGISTRY)
+
+
+def get_strategy(name: str = "aware", **kwargs: Any) -> Strategy:
+    """A new strategy by registered name; ``kwargs`` go to its constructor."""
+    try:
+        factory = _REGISTRY[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown strategy {name!r}; allowed: {', '.join(_REGISTRY)}") from None
+    return factory(**kwargs)
