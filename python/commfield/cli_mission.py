@@ -58,6 +58,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
     r = load_run(args.run)
     out = Path(args.out) if args.out is not None else Path(args.run).parent
     paths = plot_run(r.dataset, out)
+    if args.animate:
+        from .plotting import animate_run
+
+        paths.append(animate_run(r.dataset, out / "run.gif"))
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 
@@ -94,6 +98,7 @@ def add_parsers(subparsers: Any) -> None:
                               description="Write the figures of a run file (made by `commfield run`).")
     p.add_argument("run", metavar="RUN.nc", help="run file")
     p.add_argument("--out", default=None, metavar="DIR", help="output directory (default: the run file's)")
+    p.add_argument("--animate", action="store_true", help="also write an animation of the run (run.gif)")
     p.set_defaults(func=cmd_plot)
 
     p = subparsers.add_parser("scenario", help="print a scenario or the parameter reference",
