@@ -73,7 +73,9 @@ if(COMMFIELD_TESTS)
   target_include_directories(commfield_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp)
   target_link_libraries(commfield_tests PRIVATE commfield_core GTest::gtest_main)
   target_compile_options(commfield_tests PRIVATE ${COMMFIELD_WARNINGS})
-  gtest_discover_tests(commfield_tests DISCOVERY_TIMEOUT 60)
+  # Idle OpenMP threads sleep: ctest runs two test processes on two cores.
+  gtest_discover_tests(commfield_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 endif()
 
 # --- C++ benchmark (Google Benchmark) ---------------------------------------------------------
