@@ -21,6 +21,7 @@ from .model import BoundWarning, ChannelModel, FitReport, NuggetWarning
 from .scenario import Scenario
 from .simulation import Run, load_run, run
 from .strategies import CommunicationAware, Oblivious, Strategy, get_strategy, register_strategy
+from . import baselines  # noqa: E402,F401  (registers the baseline strategies)
 
 __version__: str = _core.__version__
 

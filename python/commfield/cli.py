@@ -127,9 +127,10 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--out", default="out/fit", metavar="DIR", help="output directory, default out/fit")
     fit.set_defaults(func=cmd_fit)
 
-    from . import cli_mission
+    from . import cli_mission, cli_sweep
 
     cli_mission.add_parsers(sub)
+    cli_sweep.add_parsers(sub)
     return parser
 
 

@@ -391,7 +391,7 @@ _SECTION_TYPES = dict(_SECTIONS)
 _TOP_META: dict[str, dict[str, Any]] = {
     "seed": {"doc": "root seed: channel, samples, field and mission all follow from it",
              "unit": "", "kind": "int", "gt": None, "ge": 0, "lt": None, "le": _SEED_MAX, "choices": None},
-    "strategy": {"doc": "planner: 'aware' (the paper's) or 'oblivious' (lambda-bar = 1, gradient 0)",
+    "strategy": {"doc": "planner: 'aware' (the paper's), 'oblivious' (lambda-bar = 1, gradient 0), 'oracle' (aware on the true channel), 'lawnmower', 'lawnmower_connected' or 'random_waypoint'",
                  "unit": "", "kind": "str", "gt": None, "ge": None, "lt": None, "le": None, "choices": None},
 }
 

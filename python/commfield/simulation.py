@@ -267,15 +267,15 @@ def run(
             targets[int(d[0])] = d[2]
     mission.set_robots(starts, modes.astype(np.int32), targets)
     stats = drive(ctx, strategy, progress=progress)
-    return Run(_dataset(world, mission, strategy, stats))
+    return Run(_dataset(sc, world, mission, strategy, stats))
 
 
-def _dataset(world: World, mission: Any, strategy: Any, stats: LoopStats) -> Any:
+def _dataset(sc: Scenario, world: World, mission: Any, strategy: Any, stats: LoopStats) -> Any:
     import xarray as xr
 
     from . import __version__
 
-    sc, grid = world.scenario, world.grid
+    grid = world.grid  # the run's own scenario sc, which may differ from the world's outside _WORLD_KEYS
     h = mission.history()
     n = sc.n_robots
     xy = ("x", "y")
