@@ -6,6 +6,7 @@ namespace py = pybind11;
 void register_grid(py::module_& m);
 void register_channel(py::module_& m);
 void register_mission(py::module_& m);
+void register_large(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "commfield's compiled numeric core (private: import commfield instead)";
@@ -13,4 +14,5 @@ PYBIND11_MODULE(_core, m) {
   register_grid(m);
   register_channel(m);
   register_mission(m);
+  register_large(m);
 }

@@ -1,0 +1,146 @@
+// Large-M channel learning and prediction: the tapered sparse likelihood and its fit, and
+// local-neighbourhood kriging. Thin wrappers; the numerics are in cpp/.
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "commfield/local.hpp"
+#include "commfield/sparse.hpp"
+
+namespace py = pybind11;
+using namespace commfield;
+
+namespace {
+
+py::dict report_dict(const FitReport& r) {
+  py::dict d;
+  d["method"] = r.method;
+  d["log_likelihood"] = r.log_likelihood;
+  d["n_evaluations"] = r.n_evaluations;
+  d["converged"] = r.converged;
+  d["bounds_binding"] = r.bounds_binding;
+  d["message"] = r.message;
+  d["stderr"] = Vector5(r.stderr_);
+  return d;
+}
+
+Base make_base(double x, double y, double h) {
+  Base b{x, y, h};
+  b.validate();
+  return b;
+}
+
+}  // namespace
+
+void register_large(py::module_& m) {
+  m.def("wendland_taper", &wendland_taper, py::arg("h"), py::arg("theta"),
+        "Wendland's taper (1 - h/theta)_+^4 (1 + 4 h/theta)");
+  m.def("suggest_taper_range", &suggest_taper_range, py::arg("X"), py::arg("n_neighbours"),
+        py::call_guard<py::gil_scoped_release>(),
+        "Median distance from a sample to its n-th nearest other sample (m)");
+
+  py::class_<SparseLikelihood>(m, "SparseLikelihood",
+                               "Gaussian log-likelihood with a tapered sparse covariance (CHOLMOD)")
+      .def(py::init([](PointsRef X, VectorRef y, double bx, double by, double bh, double theta) {
+             return SparseLikelihood(X, y, make_base(bx, by, bh), theta);
+           }),
+           py::arg("X"), py::arg("y"), py::arg("base_x"), py::arg("base_y"),
+           py::arg("base_height"), py::arg("taper_range"),
+           py::call_guard<py::gil_scoped_release>())
+      .def_property_readonly("size", &SparseLikelihood::size)
+      .def_property_readonly("taper_range", &SparseLikelihood::taper_range)
+      .def_property_readonly("nnz", &SparseLikelihood::nnz)
+      .def_property_readonly("factor_nnz", &SparseLikelihood::factor_nnz)
+      .def(
+          "profiled",
+          [](const SparseLikelihood& l, const Eigen::Vector3d& theta) {
+            Eigen::Vector2d t;
+            Eigen::Matrix2d c;
+            double v;
+            {
+              py::gil_scoped_release nogil;
+              v = l.profiled(theta, &t, &c);
+            }
+            return py::make_tuple(v, t, c);
+          },
+          py::arg("theta"),
+          "(loglik, trend, trend covariance) at theta = log(zeta2, beta, omega2)")
+      .def(
+          "full",
+          [](const SparseLikelihood& l, const ChannelParams& p) {
+            py::gil_scoped_release nogil;
+            return l.full(p);
+          },
+          py::arg("params"), "log-likelihood at all five parameters");
+
+  m.def(
+      "fit_mle_sparse",
+      [](PointsRef X, VectorRef y, double bx, double by, double bh, double taper_range,
+         int taper_neighbours, Eigen::Index explore_size, int n_starts, int max_evaluations,
+         const Eigen::Vector3d& lower, const Eigen::Vector3d& upper) {
+        SparseMleOptions o;
+        o.taper_range = taper_range;
+        o.taper_neighbours = taper_neighbours;
+        o.explore_size = explore_size;
+        o.n_starts = n_starts;
+        o.max_evaluations = max_evaluations;
+        o.bounds.lower = lower;
+        o.bounds.upper = upper;
+        FitResult r;
+        {
+          py::gil_scoped_release nogil;
+          r = fit_mle_sparse(X, y, make_base(bx, by, bh), o);
+        }
+        return py::make_tuple(r.params, report_dict(r.report));
+      },
+      py::arg("X"), py::arg("y"), py::arg("base_x"), py::arg("base_y"), py::arg("base_height"),
+      py::arg("taper_range"), py::arg("taper_neighbours"), py::arg("explore_size"),
+      py::arg("n_starts"), py::arg("max_evaluations"), py::arg("lower"), py::arg("upper"),
+      "Maximum tapered-likelihood channel fit: (params, report)");
+
+  py::class_<LocalKriging>(m, "LocalKriging",
+                           "Eq. (4) prediction from the k nearest samples of each query")
+      .def(py::init([](PointsRef X, VectorRef y, const ChannelParams& p, double bx, double by,
+                       double bh, int k) {
+             return LocalKriging(X, y, p, make_base(bx, by, bh), k);
+           }),
+           py::arg("X"), py::arg("y"), py::arg("params"), py::arg("base_x"), py::arg("base_y"),
+           py::arg("base_height"), py::arg("k"), py::call_guard<py::gil_scoped_release>())
+      .def_property_readonly("size", &LocalKriging::size)
+      .def_property_readonly("neighbours", &LocalKriging::neighbours)
+      .def_property_readonly("last_factorizations", &LocalKriging::last_factorizations)
+      .def(
+          "predict",
+          [](const LocalKriging& k, PointsRef Q) {
+            Prediction p;
+            {
+              py::gil_scoped_release nogil;
+              p = k.predict(Q);
+            }
+            return py::make_tuple(p.mean, p.var);
+          },
+          py::arg("Q"), "(mean, variance) at each row of Q")
+      .def(
+          "predict_grad",
+          [](const LocalKriging& k, PointsRef Q) {
+            PredictionGrad p;
+            {
+              py::gil_scoped_release nogil;
+              p = k.predict_grad(Q);
+            }
+            return py::make_tuple(p.mean, p.std, p.grad_mean, p.grad_std, p.singular);
+          },
+          py::arg("Q"), "(mean, std, grad_mean, grad_std, singular) at each row of Q")
+      .def(
+          "connectivity",
+          [](const LocalKriging& k, PointsRef Q, double threshold, bool with_grad) {
+            Connectivity c;
+            {
+              py::gil_scoped_release nogil;
+              c = k.connectivity(Q, threshold, with_grad);
+            }
+            return py::make_tuple(c.lambda, c.grad);
+          },
+          py::arg("Q"), py::arg("threshold"), py::arg("with_grad"),
+          "(lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false");
+}
