@@ -86,17 +86,22 @@ void register_large(py::module_& m) {
         o.max_evaluations = max_evaluations;
         o.bounds.lower = lower;
         o.bounds.upper = upper;
-        FitResult r;
+        SparseFitResult r;
         {
           py::gil_scoped_release nogil;
           r = fit_mle_sparse(X, y, make_base(bx, by, bh), o);
         }
-        return py::make_tuple(r.params, report_dict(r.report));
+        py::dict taper;
+        taper["taper_range"] = r.taper_range;
+        taper["start_beta"] = r.start_beta;
+        taper["nnz"] = r.nnz;
+        taper["factor_nnz"] = r.factor_nnz;
+        return py::make_tuple(r.params, report_dict(r.report), taper);
       },
       py::arg("X"), py::arg("y"), py::arg("base_x"), py::arg("base_y"), py::arg("base_height"),
       py::arg("taper_range"), py::arg("taper_neighbours"), py::arg("explore_size"),
       py::arg("n_starts"), py::arg("max_evaluations"), py::arg("lower"), py::arg("upper"),
-      "Maximum tapered-likelihood channel fit: (params, report)");
+      "Maximum tapered-likelihood channel fit: (params, report, taper info)");
 
   py::class_<LocalKriging>(m, "LocalKriging",
                            "Eq. (4) prediction from the k nearest samples of each query")

@@ -314,27 +314,40 @@ void resolve_box(const CovarianceBounds& b, double s2, double diameter, Eigen::V
 
 }  // namespace
 
-FitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base, const SparseMleOptions& opt) {
+SparseFitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base,
+                               const SparseMleOptions& opt) {
   if (opt.max_evaluations < 10) throw std::invalid_argument("max_evaluations must be at least 10");
   if (opt.explore_size < 3) throw std::invalid_argument("explore_size must be at least 3");
   if (opt.n_starts < 1) throw std::invalid_argument("n_starts must be at least 1");
   if (!(opt.xtol_rel > 0.0)) throw std::invalid_argument("xtol_rel must be positive");
-  if (std::isnan(opt.taper_range)) throw std::invalid_argument("taper_range must not be NaN");
-  const double theta = opt.taper_range > 0.0 ? opt.taper_range
-                                              : suggest_taper_range(X, opt.taper_neighbours);
-  const SparseLikelihood lik(X, y, base, theta);
-  double s2 = 0.0;
-  lik.ols_trend(&s2);
+  if (std::isnan(opt.taper_range) || std::isinf(opt.taper_range)) {
+    std::ostringstream s;
+    s << "taper_range must be a finite distance in metres (<= 0: from the data), got "
+      << opt.taper_range;
+    throw std::invalid_argument(s.str());
+  }
+  if (opt.taper_range <= 0.0 && opt.taper_neighbours < 1) {
+    std::ostringstream s;
+    s << "taper neighbours must be at least 1, got " << opt.taper_neighbours;
+    throw std::invalid_argument(s.str());
+  }
+  double s2 = 0.0, extent = 0.0;
+  {
+    // A zero-range taper (U diagonal: cheap) checks the input and gives the OLS trend.
+    const SparseLikelihood probe(X, y, base, 1e-300);
+    probe.ols_trend(&s2);
+    extent = probe.extent();
+  }
   if (!(s2 > 0.0))
     throw std::invalid_argument(
         "the samples have no variation about the path-loss trend: nothing to learn about "
         "shadowing");
   Eigen::Vector3d lo, hi;
-  resolve_box(opt.bounds, s2, lik.extent(), lo, hi);
+  resolve_box(opt.bounds, s2, extent, lo, hi);
   const Eigen::Vector3d llo = lo.array().log(), lhi = hi.array().log();
 
   // Start: the dense MLE on an evenly strided subsample, in the same box.
-  const Eigen::Index m = lik.size();
+  const Eigen::Index m = X.rows();
   const Eigen::Index stride = (m + opt.explore_size - 1) / opt.explore_size;
   const Eigen::Index ms = (m + stride - 1) / stride;
   Points xs(ms, 2);
@@ -344,7 +357,7 @@ FitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base, const Spars
     ys(i) = y(i * stride);
   }
   std::ostringstream msg;
-  Eigen::Vector3d start(std::log(s2), std::log(0.2 * lik.extent()), std::log(0.1 * s2));
+  Eigen::Vector3d start(std::log(s2), std::log(0.2 * extent), std::log(0.1 * s2));
   int explore_evaluations = 0;
   try {
     MleOptions mo;
@@ -360,6 +373,11 @@ FitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base, const Spars
         << "), started from the box;";
   }
   start = start.cwiseMax(llo).cwiseMin(lhi);
+  const double beta0 = std::exp(start(1));
+  const double theta = opt.taper_range > 0.0
+                           ? opt.taper_range
+                           : std::min(10.0 * beta0, suggest_taper_range(X, opt.taper_neighbours));
+  const SparseLikelihood lik(X, y, base, theta);
 
   SparseObjective obj{&lik};
   nlopt::opt nl(nlopt::LN_BOBYQA, 3);  // RAII: the handle is freed with `nl`
@@ -396,8 +414,12 @@ FitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base, const Spars
   Eigen::Matrix2d tcov;
   const double ll = lik.profiled(best, &trend, &tcov);
   const Eigen::Vector3d c = best.array().exp();
-  FitResult out;
+  SparseFitResult out;
   out.params = ChannelParams{trend(0), trend(1), c(0), c(1), c(2)};
+  out.taper_range = theta;
+  out.start_beta = beta0;
+  out.nnz = lik.nnz();
+  out.factor_nnz = lik.factor_nnz();
   FitReport& rep = out.report;
   rep.method = "mle";
   rep.log_likelihood = ll;

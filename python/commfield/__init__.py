@@ -10,7 +10,7 @@ from __future__ import annotations
 from . import _core
 from .channel import ChannelParams, ChannelTruth, shadowing_field, simulate_channel
 from .grid import Grid
-from .model import BoundWarning, ChannelModel, FitReport, NuggetWarning
+from .model import BoundWarning, ChannelModel, FitReport, NuggetWarning, TaperWarning
 
 __version__: str = _core.__version__
 
@@ -22,6 +22,7 @@ __all__ = [
     "FitReport",
     "Grid",
     "NuggetWarning",
+    "TaperWarning",
     "__version__",
     "shadowing_field",
     "simulate_channel",

@@ -14,10 +14,22 @@ from ._validation import as_points, as_values, as_xy, finite, positive
 from .channel import ChannelParams
 from .grid import Grid
 
-__all__ = ["ChannelModel", "FitReport", "BoundWarning", "NuggetWarning"]
+__all__ = ["ChannelModel", "FitReport", "BoundWarning", "NuggetWarning", "TaperWarning"]
 
 PARAM_NAMES = ("K_PL", "n_PL", "zeta2", "beta", "omega2")
 METHODS = ("mle", "wls")
+SOLVERS = ("auto", "dense", "sparse", "local")
+#: Largest M that solver="auto" handles densely (see ChannelModel's notes for the measurement).
+DENSE_LIMIT = 2000
+#: Subsample size of the local and sparse fits.
+FIT_SIZE = 1000
+#: The sparse fit's default taper range is at most the median distance to this neighbour.
+TAPER_NEIGHBORS = 64
+#: Default neighbourhood size of the local predictor (see ChannelModel's notes).
+K_NEIGHBORS = 64
+#: The tapered fit warns when the taper range is below this many fitted beta (measured:
+#: zeta2 / beta comes out 12 % low at 10 beta, 20 % at 8 and 37 % at 5).
+TAPER_BETAS = 10.0
 
 
 class BoundWarning(UserWarning):
@@ -26,6 +38,10 @@ class BoundWarning(UserWarning):
 
 class NuggetWarning(UserWarning):
     """Duplicate sample positions without multipath: a nugget floor was added."""
+
+
+class TaperWarning(UserWarning):
+    """A tapered-likelihood fit whose taper is too short for the fitted correlation length."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +96,29 @@ class ChannelModel:
     n_bins, max_distance, min_pairs :
         WLS binning: number of distance bins, the largest lag (m; default half the sample
         diameter) and the fewest pairs a bin needs.
+    solver : {"auto", "dense", "local", "sparse"}
+        How the fit and the predictions scale with the number of samples M:
+
+        ``"dense"``: the fit and the predictions use every sample exactly (dense Cholesky
+        of the M x M covariance; O(M^3) time, O(M^2) memory).
+        ``"local"``: the fit (``method``) runs on an evenly strided subsample of at most
+        ``fit_size`` samples (all of them when M is smaller); the predictions use every
+        sample, each query conditioning on its ``k_neighbors`` nearest ones.
+        ``"sparse"``: the fit maximises the *tapered* likelihood of all samples (the
+        exponential covariance times a Wendland taper of range ``taper_range``, sparse,
+        factorised by CHOLMOD; ``method="mle"`` only); predictions as for ``"local"``.
+        ``"auto"`` (default): ``"dense"`` for M <= ``dense_limit``, else ``"local"``.
+    k_neighbors : int
+        Samples each query conditions on with the local predictor (default 64).
+    taper_range : float, optional
+        Taper range (m) of the sparse fit; default ``min(10 beta0, r64)`` with beta0 the
+        correlation length of a dense fit on the ``fit_size`` subsample and r64 the median
+        distance from a sample to its 64th nearest neighbour.
+    dense_limit : int
+        Largest M fitted and predicted densely by ``solver="auto"`` (default 2000).
+    fit_size : int
+        Samples in the strided subsample that the local fit uses, and that the sparse fit
+        starts from (default 1000).
 
     Notes
     -----
@@ -87,6 +126,28 @@ class ChannelModel:
     few hundred samples: the MLE reaches the likelihood's maximum, which may trade a
     smaller ``zeta2`` for a smaller ``beta`` than the truth. The predictions (mean,
     variance, connectivity) depend little on that trade.
+
+    What the large-M approximations cost (the paper's channel, the 200 x 200 map of the
+    0.5 m grid, measured with ``bench/bench_large.py --accuracy``; numbers in README.md):
+
+    - Local prediction, same parameters as the dense path: the local predictor conditions
+      on fewer samples, so its variance is never below the dense one. At the default
+      k = 64 the mean differs from the dense kriging mean by at most 0.15 dB anywhere on
+      the map (RMS 0.011 dB) and the std by at most 0.25 % over M = 500 and 2 000; k = 32
+      doubles to triples these (0.42 dB, 0.99 %) at a third of the cost. The local mean
+      and std jump (by that little) where the neighbour set changes; their gradients are
+      those of the predictor that is active at the query.
+    - Local fit (a subsample of ``fit_size`` samples): the parameters are those of a
+      dense fit on fewer samples; the predictions from them are as accurate against the
+      truth as the dense path's (see README.md).
+    - Sparse (tapered) fit: a compactly supported taper changes the covariance model, and
+      the maximum of the tapered likelihood is biased unless the taper range theta is many
+      correlation lengths. Measured against the dense fit of the same 1 600 samples
+      (beta = 1.5 m): zeta2 / beta comes out 37 %, 20 % and 12 % low at theta = 5, 8 and
+      10 beta, and omega2 93 %, 51 % and 31 % high. On the paper's channel (beta = 50 m)
+      a sparse taper is far too short: with 2 000 samples and theta = 7 m the fit runs
+      beta to its bound and the 95 % intervals cover 43 % of the map instead of 95 %. A
+      ``TaperWarning`` says when theta < 10 beta; ``"local"`` is the large-M default.
     """
 
     def __init__(
@@ -101,6 +162,11 @@ class ChannelModel:
         n_bins: int = 20,
         max_distance: float | None = None,
         min_pairs: int = 10,
+        solver: Literal["auto", "dense", "sparse", "local"] = "auto",
+        k_neighbors: int = K_NEIGHBORS,
+        taper_range: float | None = None,
+        dense_limit: int = DENSE_LIMIT,
+        fit_size: int = FIT_SIZE,
     ) -> None:
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r}; allowed: {', '.join(METHODS)}")
@@ -120,23 +186,53 @@ class ChannelModel:
         self.n_bins = int(n_bins)
         self.max_distance = None if max_distance is None else positive(max_distance, "max_distance")
         self.min_pairs = int(min_pairs)
+        if solver not in SOLVERS:
+            raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")
+        if solver == "sparse" and method != "mle":
+            raise ValueError(
+                f"solver='sparse' fits the tapered likelihood (method='mle'); got method={method!r}: "
+                "use solver='local' for the subsampled WLS fit"
+            )
+        self.solver = solver
+        self.k_neighbors = _positive_int(k_neighbors, "k_neighbors")
+        self.taper_range = None if taper_range is None else positive(taper_range, "taper_range")
+        self.dense_limit = _positive_int(dense_limit, "dense_limit", minimum=3)
+        self.fit_size = _positive_int(fit_size, "fit_size", minimum=3)
+
+    def _resolve_solver(self, m: int) -> str:
+        if self.solver == "auto":
+            return "dense" if m <= self.dense_limit else "local"
+        return self.solver
+
+    def _bound_arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        names = ("zeta2", "beta", "omega2")
+        lo = np.array([self.bounds.get(k, (np.nan, np.nan))[0] for k in names], dtype=float)
+        hi = np.array([self.bounds.get(k, (np.nan, np.nan))[1] for k in names], dtype=float)
+        return lo, hi
 
     # -- fitting -----------------------------------------------------------------------
     def fit(self, X: Any, y: Any) -> ChannelModel:
         """Learn the channel parameters from SNR samples ``y`` (dB) at ``X`` (m); returns self."""
         Xa, ya = self._check_samples(X, y)
         bx, by = self.base
-        if self.method == "mle":
-            lo = np.array([self.bounds.get(k, (np.nan, np.nan))[0] for k in ("zeta2", "beta", "omega2")])
-            hi = np.array([self.bounds.get(k, (np.nan, np.nan))[1] for k in ("zeta2", "beta", "omega2")])
-            p, rep = _core.fit_mle(
-                Xa, ya, bx, by, self.base_height, self.n_starts, self.max_evaluations, 1e-8, lo, hi
+        solver = self._resolve_solver(Xa.shape[0])
+        taper: dict[str, Any] | None = None
+        note = ""
+        if solver == "sparse":
+            lo, hi = self._bound_arrays()
+            p, rep, taper = _core.fit_mle_sparse(
+                Xa, ya, bx, by, self.base_height, self.taper_range or 0.0, TAPER_NEIGHBORS,
+                self.fit_size, self.n_starts, self.max_evaluations, lo, hi,
             )
         else:
-            p, rep = _core.fit_wls(
-                Xa, ya, bx, by, self.base_height, self.n_bins, self.max_distance or 0.0,
-                self.min_pairs,
-            )
+            Xf, yf = Xa, ya
+            if solver == "local" and Xa.shape[0] > self.fit_size:
+                stride = -(-Xa.shape[0] // self.fit_size)
+                Xf, yf = Xa[::stride], ya[::stride]
+                note = (
+                    f" fitted on {Xf.shape[0]} of {Xa.shape[0]} samples (every {stride}th);"
+                )
+            p, rep = self._fit_dense(Xf, yf)
         params = ChannelParams._from_core(p)
         self.report_ = FitReport(
             method=rep["method"],
@@ -145,7 +241,7 @@ class ChannelModel:
             converged=bool(rep["converged"]),
             bounds_binding=tuple(rep["bounds_binding"]),
             stderr=dict(zip(PARAM_NAMES, (float(s) for s in rep["stderr"]))),
-            message=str(rep["message"]),
+            message=str(rep["message"]) + note,
         )
         if self.report_.bounds_binding:
             warnings.warn(
@@ -154,8 +250,32 @@ class ChannelModel:
                 BoundWarning,
                 stacklevel=2,
             )
-        self._condition(Xa, ya, params)
+        theta = None if taper is None else float(taper["taper_range"])
+        self.taper_range_: float | None = theta
+        if theta is not None and theta < TAPER_BETAS * params.beta:
+            warnings.warn(
+                f"the taper range {theta:.3g} m is below {TAPER_BETAS:g} x the fitted "
+                f"beta = {params.beta:.3g} m: the tapered likelihood's maximum is biased there "
+                "(zeta2 / beta too low, omega2 too high); use solver='local' or a longer "
+                "taper_range",
+                TaperWarning,
+                stacklevel=2,
+            )
+        self._condition(Xa, ya, params, solver)
         return self
+
+    def _fit_dense(
+        self, X: NDArray[np.float64], y: NDArray[np.float64]
+    ) -> tuple[Any, dict[str, Any]]:
+        bx, by = self.base
+        if self.method == "mle":
+            lo, hi = self._bound_arrays()
+            return _core.fit_mle(  # type: ignore[no-any-return]
+                X, y, bx, by, self.base_height, self.n_starts, self.max_evaluations, 1e-8, lo, hi
+            )
+        return _core.fit_wls(  # type: ignore[no-any-return]
+            X, y, bx, by, self.base_height, self.n_bins, self.max_distance or 0.0, self.min_pairs
+        )
 
     @classmethod
     def from_params(
@@ -165,13 +285,22 @@ class ChannelModel:
         y: Any,
         base: Any = (10.0, 10.0),
         base_height: float = 0.5,
+        *,
+        solver: Literal["auto", "dense", "sparse", "local"] = "auto",
+        k_neighbors: int = K_NEIGHBORS,
+        dense_limit: int = DENSE_LIMIT,
     ) -> ChannelModel:
-        """A model with given parameters, conditioned on samples, without fitting."""
+        """A model with given parameters, conditioned on samples, without fitting.
+
+        ``solver`` picks the predictor: ``"dense"``, or the local one for ``"local"`` and
+        ``"sparse"``; ``"auto"``: dense for at most ``dense_limit`` samples.
+        """
         if not isinstance(params, ChannelParams):
             raise ValueError(f"params must be a ChannelParams, got {type(params).__name__}")
-        model = cls(base, base_height)
+        model = cls(base, base_height, solver=solver, k_neighbors=k_neighbors, dense_limit=dense_limit)
         Xa, ya = model._check_samples(X, y, minimum=1)
-        model._condition(Xa, ya, params)
+        model.taper_range_ = None
+        model._condition(Xa, ya, params, model._resolve_solver(Xa.shape[0]))
         return model
 
     def _check_samples(
@@ -185,7 +314,13 @@ class ChannelModel:
             raise ValueError("all samples are at one position: the channel cannot be learned")
         return Xa, ya
 
-    def _condition(self, X: NDArray[np.float64], y: NDArray[np.float64], params: ChannelParams) -> None:
+    def _condition(
+        self,
+        X: NDArray[np.float64],
+        y: NDArray[np.float64],
+        params: ChannelParams,
+        solver: str = "dense",
+    ) -> None:
         n_dup = X.shape[0] - np.unique(X, axis=0).shape[0]
         floor = 1e-6 * params.zeta2
         if n_dup and params.omega2 < floor:
@@ -199,10 +334,16 @@ class ChannelModel:
         self.params_ = params
         self.X_ = X
         self.y_ = y
+        self.solver_ = solver
         bx, by = self.base
-        self._kriging = _core.Kriging(X, y, params._to_core(), bx, by, self.base_height)
+        if solver == "dense":
+            self._kriging: Any = _core.Kriging(X, y, params._to_core(), bx, by, self.base_height)
+        else:
+            self._kriging = _core.LocalKriging(
+                X, y, params._to_core(), bx, by, self.base_height, self.k_neighbors
+            )
 
-    def _fitted(self) -> _core.Kriging:
+    def _fitted(self) -> Any:
         k = getattr(self, "_kriging", None)
         if k is None:
             raise ValueError("this ChannelModel is not fitted yet: call fit(X, y) first")
@@ -251,12 +392,37 @@ class ChannelModel:
         return out.reshape(grid.shape)
 
     def log_likelihood(self, params: ChannelParams | None = None) -> float:
-        """Gaussian log-likelihood of the conditioning samples at ``params`` (default: fitted)."""
+        """Gaussian log-likelihood of the conditioning samples at ``params`` (default: fitted).
+
+        With ``solver_ == "sparse"`` it is the tapered likelihood (range ``taper_range_``);
+        with ``"local"`` and more than ``fit_size`` samples, the likelihood of the strided
+        subsample the fit used.
+        """
         self._fitted()
         p = self.params_ if params is None else params
-        lik = _core.Likelihood(self.X_, self.y_, self.base[0], self.base[1], self.base_height)
-        return float(lik.full(p._to_core())[0])
+        if not isinstance(p, ChannelParams):
+            raise ValueError(f"params must be a ChannelParams, got {type(p).__name__}")
+        bx, by = self.base
+        X, y = self.X_, self.y_
+        if self.solver_ == "sparse" and self.taper_range_ is not None:
+            lik = _core.SparseLikelihood(X, y, bx, by, self.base_height, self.taper_range_)
+            return float(lik.full(p._to_core()))
+        if self.solver_ != "dense" and X.shape[0] > self.fit_size:
+            stride = -(-X.shape[0] // self.fit_size)
+            X, y = X[::stride], y[::stride]
+        dense = _core.Likelihood(X, y, bx, by, self.base_height)
+        return float(dense.full(p._to_core())[0])
 
     def __repr__(self) -> str:
         fitted = f", params_={self.params_}" if hasattr(self, "params_") else ""
-        return f"ChannelModel(base={self.base}, base_height={self.base_height}, method={self.method!r}{fitted})"
+        return (
+            f"ChannelModel(base={self.base}, base_height={self.base_height}, method={self.method!r}"
+            f", solver={self.solver!r}{fitted})"
+        )
+
+
+def _positive_int(v: Any, name: str, minimum: int = 1) -> int:
+    """Return ``v`` as an int >= minimum (bools and non-integral numbers are refused)."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {v!r}")
+    return int(v)

@@ -229,8 +229,9 @@ TEST(FitMleSparse, ReachesTheTaperedMaximum) {
   const Data d = paper_like(600, 17);
   SparseMleOptions opt;
   opt.taper_range = 30.0;
-  const FitResult fit = commfield::fit_mle_sparse(d.X, d.y, kBase, opt);
+  const commfield::SparseFitResult fit = commfield::fit_mle_sparse(d.X, d.y, kBase, opt);
   EXPECT_EQ(fit.report.method, "mle");
+  EXPECT_DOUBLE_EQ(fit.taper_range, 30.0);
   EXPECT_TRUE(fit.report.converged) << fit.report.message;
   const SparseLikelihood lik(d.X, d.y, kBase, 30.0);
   const Eigen::Vector3d best(std::log(fit.params.zeta2), std::log(fit.params.beta),
@@ -267,4 +268,16 @@ TEST(FitMleSparse, BadOptions) {
   opt.bounds.lower << 10.0, kNaN, kNaN;
   opt.bounds.upper << 5.0, kNaN, kNaN;
   EXPECT_THROW(commfield::fit_mle_sparse(d.X, d.y, kBase, opt), std::invalid_argument);
+}
+
+TEST(FitMleSparse, DefaultTaperIsTenBetaOrTheNeighbourRange) {
+  const Data d = paper_like(800, 23);
+  SparseMleOptions opt;
+  opt.taper_neighbours = 40;
+  const commfield::SparseFitResult fit = commfield::fit_mle_sparse(d.X, d.y, kBase, opt);
+  const double rn = commfield::suggest_taper_range(d.X, 40);
+  EXPECT_GT(fit.start_beta, 0.0);
+  EXPECT_DOUBLE_EQ(fit.taper_range, std::min(10.0 * fit.start_beta, rn));
+  EXPECT_EQ(fit.nnz, SparseLikelihood(d.X, d.y, kBase, fit.taper_range).nnz());
+  EXPECT_GE(fit.factor_nnz, fit.nnz);
 }

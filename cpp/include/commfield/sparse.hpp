@@ -66,16 +66,27 @@ class SparseLikelihood {
 };
 
 struct SparseMleOptions {
-  /// Taper range theta (m); <= 0: suggest_taper_range(X, taper_neighbours).
+  /// Taper range theta (m); <= 0: from the data, min(10 beta0, r_n) with beta0 the starting
+  /// point's beta and r_n = suggest_taper_range(X, taper_neighbours). (Measured: the maximum
+  /// of the tapered likelihood of the exponential model underestimates zeta2 / beta by 20 %
+  /// at theta = 8 beta and by 12 % at 10 beta, and by far more below.)
   double taper_range = 0.0;
-  int taper_neighbours = 32;
+  int taper_neighbours = 64;
   /// The search starts from a dense MLE (fit_mle, n_starts starts) on an evenly strided
   /// subsample of at most this many samples.
-  Eigen::Index explore_size = 500;
+  Eigen::Index explore_size = 1000;
   int n_starts = 4;
   int max_evaluations = 200;  ///< of the tapered likelihood (BOBYQA)
   double xtol_rel = 1e-5;     ///< on the log-parameters
   CovarianceBounds bounds;    ///< as for fit_mle; the diameter is the bounding-box diagonal
+};
+
+/// @brief A tapered fit and the taper it used.
+struct SparseFitResult : FitResult {
+  double taper_range = 0.0;     ///< theta (m)
+  double start_beta = 0.0;      ///< beta of the dense subsample MLE the search started from
+  Eigen::Index nnz = 0;         ///< stored entries of the lower triangle of U
+  Eigen::Index factor_nnz = 0;  ///< entries of its Cholesky factor
 };
 
 /// @brief Maximum tapered likelihood of (K_PL, n_PL, zeta2, beta, omega2), trend by GLS,
@@ -84,7 +95,7 @@ struct SparseMleOptions {
 /// that CHOLMOD does not provide; three parameters make a derivative-free search cheap.)
 /// Standard errors: the trend's from (Gamma^T U^{-1} Gamma)^{-1}; NaN for the covariance
 /// parameters.
-FitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base,
-                         const SparseMleOptions& opt = {});
+SparseFitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base,
+                               const SparseMleOptions& opt = {});
 
 }  // namespace commfield
