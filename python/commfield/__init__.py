@@ -17,7 +17,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from . import _core  # noqa: E402
 from .channel import ChannelParams, ChannelTruth, shadowing_field, simulate_channel
 from .grid import Grid
-from .model import BoundWarning, ChannelModel, FitReport, NuggetWarning
+from .model import BoundWarning, ChannelModel, FitReport, NuggetWarning, TaperWarning
 from .scenario import Scenario
 from .simulation import Run, load_run, run
 from .strategies import CommunicationAware, Oblivious, Strategy, get_strategy, register_strategy
@@ -38,6 +38,7 @@ __all__ = [
     "Run",
     "Scenario",
     "Strategy",
+    "TaperWarning",
     "__version__",
     "get_strategy",
     "load_run",
