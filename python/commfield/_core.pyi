@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ChannelParams', 'Grid', 'Kriging', 'Likelihood', 'Mission', 'MissionConfig', 'fit_mle', 'fit_wls']
+__all__: list[str] = ['ChannelParams', 'Grid', 'Kriging', 'Likelihood', 'LocalKriging', 'Mission', 'MissionConfig', 'SparseLikelihood', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'suggest_taper_range', 'wendland_taper']
 class Grid:
     """
     Axis-aligned rectangle of square cells
@@ -393,12 +393,77 @@ class Mission:
     @property
     def grid(self) -> Grid:
         ...
+class SparseLikelihood:
+    """
+    Gaussian log-likelihood with a tapered sparse covariance (CHOLMOD)
+    """
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, taper_range: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def full(self, params: ChannelParams) -> float:
+        """
+        log-likelihood at all five parameters
+        """
+    def profiled(self, theta: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 2]"]]:
+        """
+        (loglik, trend, trend covariance) at theta = log(zeta2, beta, omega2)
+        """
+    @property
+    def factor_nnz(self) -> int:
+        ...
+    @property
+    def nnz(self) -> int:
+        ...
+    @property
+    def size(self) -> int:
+        ...
+    @property
+    def taper_range(self) -> float:
+        ...
+class LocalKriging:
+    """
+    Eq. (4) prediction from the k nearest samples of each query
+    """
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, k: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
+        """
+        (lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false
+        """
+    def predict(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
+        """
+        (mean, variance) at each row of Q
+        """
+    def predict_grad(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"], typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, 1]"]]:
+        """
+        (mean, std, grad_mean, grad_std, singular) at each row of Q
+        """
+    @property
+    def last_factorizations(self) -> int:
+        ...
+    @property
+    def neighbours(self) -> int:
+        ...
+    @property
+    def size(self) -> int:
+        ...
 def fit_mle(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, n_starts: typing.SupportsInt | typing.SupportsIndex, max_evaluations: typing.SupportsInt | typing.SupportsIndex, xtol_rel: typing.SupportsFloat | typing.SupportsIndex, lower: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], upper: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[ChannelParams, dict]:
     """
     Maximum-likelihood channel fit: (params, report)
     """
+def fit_mle_sparse(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, taper_range: typing.SupportsFloat | typing.SupportsIndex, taper_neighbours: typing.SupportsInt | typing.SupportsIndex, explore_size: typing.SupportsInt | typing.SupportsIndex, n_starts: typing.SupportsInt | typing.SupportsIndex, max_evaluations: typing.SupportsInt | typing.SupportsIndex, lower: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], upper: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[ChannelParams, dict, dict]:
+    """
+    Maximum tapered-likelihood channel fit: (params, report, taper info)
+    """
 def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, n_bins: typing.SupportsInt | typing.SupportsIndex, max_distance: typing.SupportsFloat | typing.SupportsIndex, min_pairs: typing.SupportsInt | typing.SupportsIndex) -> tuple[ChannelParams, dict]:
     """
     The authors' weighted least-squares channel fit: (params, report)
+    """
+def suggest_taper_range(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], n_neighbours: typing.SupportsInt | typing.SupportsIndex) -> float:
+    """
+    Median distance from a sample to its n-th nearest other sample (m)
+    """
+def wendland_taper(h: typing.SupportsFloat | typing.SupportsIndex, theta: typing.SupportsFloat | typing.SupportsIndex) -> float:
+    """
+    Wendland's taper (1 - h/theta)_+^4 (1 + 4 h/theta)
     """
 __version__: str = '0.1.0'
