@@ -78,7 +78,9 @@ struct LocalKriging::Impl {
         : idx(n), key(n), d2(n), chol(n * n), packed(n * n / 2 + 1), alpha(n), phi(n), v(n), dist(n),
           px(static_cast<Eigen::Index>(n)), py(static_cast<Eigen::Index>(n)) {}
     std::vector<std::size_t> idx, key, cached;
-    std::vector<double> d2, chol, packed, alpha, phi, v, dist;
+    // Aligned like Eigen's own arrays: Eigen's vectorised exp and sqrt then take the same
+    // SIMD/scalar split on every run, so results do not depend on where malloc put them.
+    std::vector<double, Eigen::aligned_allocator<double>> d2, chol, packed, alpha, phi, v, dist;
     Eigen::ArrayXd px, py;  // neighbour coordinates, in factor order
   };
 

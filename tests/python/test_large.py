@@ -296,3 +296,16 @@ def test_duplicates_get_the_nugget_floor_on_the_local_path(truth):
     with pytest.warns(cf.NuggetWarning):
         model = cf.ChannelModel.from_params(PAPER, X, y, BASE, HEIGHT, solver="local", k_neighbors=20)
     assert np.isfinite(model.predict(X, return_std=True)[1]).all()
+
+
+def test_local_predictions_are_bit_for_bit_repeatable(truth):
+    # Vectorised exp/sqrt must not depend on where the work buffers happen to be allocated.
+    X, y = truth.sample(n=200, seed=9)
+    model = cf.ChannelModel.from_params(PAPER, X, y, BASE, HEIGHT, solver="local", k_neighbors=10)
+    Q = np.random.default_rng(1).uniform(0, 100, (50, 2))
+    ref = model.predict(Q, return_std=True, return_grad=True)
+    for n in range(40):
+        heap = [np.empty(37 * n + 1) for _ in range(3)]  # move later allocations around
+        for a, b in zip(model.predict(Q, return_std=True, return_grad=True), ref):
+            np.testing.assert_array_equal(a, b)
+        del heap
