@@ -21,4 +21,6 @@ for f in "${flags[@]}"; do defines+=("-Ccmake.define.${f#-D}"); done
 # Python itself is not instrumented: preload the runtime; CPython's allocations are not leaks.
 export LD_PRELOAD="$(gcc -print-file-name=libasan.so):$(gcc -print-file-name=libubsan.so)"
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
-cd tests && ../.venv-asan/bin/python -m pytest -q -p no:cacheprovider -c ../pyproject.toml --rootdir=.. python "$@"
+# From the repository root: python/commfield is not importable from here, so the tests
+# use the sanitized build installed in .venv-asan.
+.venv-asan/bin/python -m pytest -q -p no:cacheprovider "${@:-tests/python}"
