@@ -2,6 +2,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "common.hpp"
 #include "commfield/kriging.hpp"
 #include "commfield/learning.hpp"
 #include "commfield/likelihood.hpp"
@@ -9,27 +10,7 @@
 namespace py = pybind11;
 using namespace commfield;
 
-namespace {
-
-py::dict report_dict(const FitReport& r) {
-  py::dict d;
-  d["method"] = r.method;
-  d["log_likelihood"] = r.log_likelihood;
-  d["n_evaluations"] = r.n_evaluations;
-  d["converged"] = r.converged;
-  d["bounds_binding"] = r.bounds_binding;
-  d["message"] = r.message;
-  d["stderr"] = Vector5(r.stderr_);
-  return d;
-}
-
-Base make_base(double x, double y, double h) {
-  Base b{x, y, h};
-  b.validate();
-  return b;
-}
-
-}  // namespace
+using namespace commfield::bindings;
 
 void register_channel(py::module_& m) {
   py::class_<ChannelParams>(m, "ChannelParams", "Channel parameters (dB, dB^2, m)")
@@ -45,46 +26,15 @@ void register_channel(py::module_& m) {
       .def_readonly("beta", &ChannelParams::beta)
       .def_readonly("omega2", &ChannelParams::omega2);
 
-  py::class_<Kriging>(m, "Kriging", "Eq. (4) prediction conditioned on SNR samples")
+  py::class_<Kriging> kriging(m, "Kriging", "Eq. (4) prediction conditioned on SNR samples");
+  kriging
       .def(py::init([](PointsRef X, VectorRef y, const ChannelParams& p, double bx, double by,
                        double bh) { return Kriging(X, y, p, make_base(bx, by, bh)); }),
            py::arg("X"), py::arg("y"), py::arg("params"), py::arg("base_x"), py::arg("base_y"),
-           py::arg("base_height"), py::call_guard<py::gil_scoped_release>())
-      .def_property_readonly("size", &Kriging::size)
-      .def(
-          "predict",
-          [](const Kriging& k, PointsRef Q) {
-            Prediction p;
-            {
-              py::gil_scoped_release nogil;
-              p = k.predict(Q);
-            }
-            return py::make_tuple(p.mean, p.var);
-          },
-          py::arg("Q"), "(mean, variance) at each row of Q")
-      .def(
-          "predict_grad",
-          [](const Kriging& k, PointsRef Q) {
-            PredictionGrad p;
-            {
-              py::gil_scoped_release nogil;
-              p = k.predict_grad(Q);
-            }
-            return py::make_tuple(p.mean, p.std, p.grad_mean, p.grad_std, p.singular);
-          },
-          py::arg("Q"), "(mean, std, grad_mean, grad_std, singular) at each row of Q")
-      .def(
-          "connectivity",
-          [](const Kriging& k, PointsRef Q, double threshold, bool with_grad) {
-            Connectivity c;
-            {
-              py::gil_scoped_release nogil;
-              c = k.connectivity(Q, threshold, with_grad);
-            }
-            return py::make_tuple(c.lambda, c.grad);
-          },
-          py::arg("Q"), py::arg("threshold"), py::arg("with_grad"),
-          "(lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false");
+           py::arg("base_height"), py::call_guard<py::gil_scoped_release>());
+  kriging
+      .def_property_readonly("size", &Kriging::size);
+  def_predictor_methods(kriging);
 
   py::class_<Likelihood>(m, "Likelihood", "Gaussian log-likelihood of SNR samples")
       .def(py::init([](PointsRef X, VectorRef y, double bx, double by, double bh) {

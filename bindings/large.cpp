@@ -4,33 +4,14 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "common.hpp"
 #include "commfield/local.hpp"
 #include "commfield/sparse.hpp"
 
 namespace py = pybind11;
 using namespace commfield;
 
-namespace {
-
-py::dict report_dict(const FitReport& r) {
-  py::dict d;
-  d["method"] = r.method;
-  d["log_likelihood"] = r.log_likelihood;
-  d["n_evaluations"] = r.n_evaluations;
-  d["converged"] = r.converged;
-  d["bounds_binding"] = r.bounds_binding;
-  d["message"] = r.message;
-  d["stderr"] = Vector5(r.stderr_);
-  return d;
-}
-
-Base make_base(double x, double y, double h) {
-  Base b{x, y, h};
-  b.validate();
-  return b;
-}
-
-}  // namespace
+using namespace commfield::bindings;
 
 void register_large(py::module_& m) {
   m.def("wendland_taper", &wendland_taper, py::arg("h"), py::arg("theta"),
@@ -103,49 +84,18 @@ void register_large(py::module_& m) {
       py::arg("n_starts"), py::arg("max_evaluations"), py::arg("lower"), py::arg("upper"),
       "Maximum tapered-likelihood channel fit: (params, report, taper info)");
 
-  py::class_<LocalKriging>(m, "LocalKriging",
-                           "Eq. (4) prediction from the k nearest samples of each query")
+  py::class_<LocalKriging> localkriging(m, "LocalKriging",
+                           "Eq. (4) prediction from the k nearest samples of each query");
+  localkriging
       .def(py::init([](PointsRef X, VectorRef y, const ChannelParams& p, double bx, double by,
                        double bh, int k) {
              return LocalKriging(X, y, p, make_base(bx, by, bh), k);
            }),
            py::arg("X"), py::arg("y"), py::arg("params"), py::arg("base_x"), py::arg("base_y"),
-           py::arg("base_height"), py::arg("k"), py::call_guard<py::gil_scoped_release>())
+           py::arg("base_height"), py::arg("k"), py::call_guard<py::gil_scoped_release>());
+  localkriging
       .def_property_readonly("size", &LocalKriging::size)
       .def_property_readonly("neighbours", &LocalKriging::neighbours)
-      .def_property_readonly("last_factorizations", &LocalKriging::last_factorizations)
-      .def(
-          "predict",
-          [](const LocalKriging& k, PointsRef Q) {
-            Prediction p;
-            {
-              py::gil_scoped_release nogil;
-              p = k.predict(Q);
-            }
-            return py::make_tuple(p.mean, p.var);
-          },
-          py::arg("Q"), "(mean, variance) at each row of Q")
-      .def(
-          "predict_grad",
-          [](const LocalKriging& k, PointsRef Q) {
-            PredictionGrad p;
-            {
-              py::gil_scoped_release nogil;
-              p = k.predict_grad(Q);
-            }
-            return py::make_tuple(p.mean, p.std, p.grad_mean, p.grad_std, p.singular);
-          },
-          py::arg("Q"), "(mean, std, grad_mean, grad_std, singular) at each row of Q")
-      .def(
-          "connectivity",
-          [](const LocalKriging& k, PointsRef Q, double threshold, bool with_grad) {
-            Connectivity c;
-            {
-              py::gil_scoped_release nogil;
-              c = k.connectivity(Q, threshold, with_grad);
-            }
-            return py::make_tuple(c.lambda, c.grad);
-          },
-          py::arg("Q"), py::arg("threshold"), py::arg("with_grad"),
-          "(lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false");
+      .def_property_readonly("last_factorizations", &LocalKriging::last_factorizations);
+  def_predictor_methods(localkriging);
 }
