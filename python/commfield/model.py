@@ -128,26 +128,29 @@ class ChannelModel:
     variance, connectivity) depend little on that trade.
 
     What the large-M approximations cost (the paper's channel, the 200 x 200 map of the
-    0.5 m grid, measured with ``bench/bench_large.py --accuracy``; numbers in README.md):
+    0.5 m grid; ``python bench/bench_large.py --accuracy``, numbers also in README.md):
 
-    - Local prediction, same parameters as the dense path: the local predictor conditions
-      on fewer samples, so its variance is never below the dense one. At the default
-      k = 64 the mean differs from the dense kriging mean by at most 0.15 dB anywhere on
-      the map (RMS 0.011 dB) and the std by at most 0.25 % over M = 500 and 2 000; k = 32
-      doubles to triples these (0.42 dB, 0.99 %) at a third of the cost. The local mean
-      and std jump (by that little) where the neighbour set changes; their gradients are
-      those of the predictor that is active at the query.
-    - Local fit (a subsample of ``fit_size`` samples): the parameters are those of a
-      dense fit on fewer samples; the predictions from them are as accurate against the
-      truth as the dense path's (see README.md).
+    - Local prediction, same parameters as the dense path (M = 500 and 2 000, 3 seeds,
+      fitted and true parameters): the local predictor conditions on fewer samples, so its
+      variance is never below the dense one. At the default k = 64 the mean differs from
+      the dense kriging mean by at most 0.15 dB anywhere on the map (RMS 0.011 dB), the std
+      by at most 0.22 % and lambda-bar by at most 0.024; k = 32 gives 0.42 dB, 0.029 dB,
+      0.99 % and 0.071 in about a third of the time. The local mean and std jump (by that
+      little) where the neighbour set changes; their gradients are those of the predictor
+      active at the query.
+    - Local fit (a strided subsample of ``fit_size`` samples): the parameters are a dense
+      fit's on fewer samples. With 2 000 samples, fitting on 1 000 left the predictions as
+      good against the truth as the dense path's (RMSE 0.712 dB both, 95 % coverage 0.957
+      vs 0.959, connectivity agreement 0.9717 vs 0.9716), within 0.06 dB of its mean.
     - Sparse (tapered) fit: a compactly supported taper changes the covariance model, and
       the maximum of the tapered likelihood is biased unless the taper range theta is many
-      correlation lengths. Measured against the dense fit of the same 1 600 samples
-      (beta = 1.5 m): zeta2 / beta comes out 37 %, 20 % and 12 % low at theta = 5, 8 and
-      10 beta, and omega2 93 %, 51 % and 31 % high. On the paper's channel (beta = 50 m)
-      a sparse taper is far too short: with 2 000 samples and theta = 7 m the fit runs
-      beta to its bound and the 95 % intervals cover 43 % of the map instead of 95 %. A
-      ``TaperWarning`` says when theta < 10 beta; ``"local"`` is the large-M default.
+      correlation lengths. Against the dense fit of the same 1 600 samples (beta = 1.5 m):
+      zeta2 / beta comes out 38 %, 18 %, 13 % and 8 % low at theta = 5, 8, 10 and 13 beta,
+      omega2 96 %, 47 %, 33 % and 21 % high. On the paper's channel (beta = 50 m) a sparse
+      taper is far too short: with 2 000 samples and the default theta = 10.3 m, beta runs
+      to 232 m and zeta2 / beta falls thirty-fold; the 95 % intervals cover 71 % of the map
+      instead of 96 % (RMSE 0.94 dB instead of 0.71). A ``TaperWarning`` says when
+      theta < 10 beta; ``"local"`` is therefore the large-M default.
     """
 
     def __init__(

@@ -56,7 +56,7 @@ def truth(grid) -> cf.ChannelTruth:
 # -- local prediction against dense kriging ----------------------------------------------------
 # Measured on this channel (bench/bench_large.py --accuracy, 3 seeds x 2 parameter sets, the
 # full 200 x 200 map): at k = 64 the largest |mean difference| was 0.15 dB, the RMS 0.011 dB,
-# the largest relative std difference 0.22 % and the largest lambda-bar difference 0.02.
+# the largest relative std difference 0.22 % and the largest lambda-bar difference 0.024.
 # The tolerances below leave room for other seeds.
 MEAN_MAX_DB, MEAN_RMS_DB, STD_REL, LAMBDA_MAX = 0.3, 0.02, 0.01, 0.05
 
