@@ -75,10 +75,17 @@ struct LocalKriging::Impl {
   // its factor and U_N^{-1} r_N.
   struct Work {
     explicit Work(std::size_t n)
-        : idx(n), key(n), d2(n), chol(n * n), packed(n * n / 2 + 1), alpha(n), phi(n), v(n), dist(n),
-          px(static_cast<Eigen::Index>(n)), py(static_cast<Eigen::Index>(n)) {}
+        : idx(n), key(n), d2(n), chol(static_cast<Eigen::Index>(n * n)),
+          alpha(static_cast<Eigen::Index>(n)), v(static_cast<Eigen::Index>(n)),
+          packed(static_cast<Eigen::Index>(n * n / 2 + 1)), phi(static_cast<Eigen::Index>(n)),
+          dist(static_cast<Eigen::Index>(n)), px(static_cast<Eigen::Index>(n)),
+          py(static_cast<Eigen::Index>(n)) {}
     std::vector<std::size_t> idx, key, cached;
-    std::vector<double> d2, chol, packed, alpha, phi, v, dist;
+    std::vector<double> d2;
+    // Eigen's own (aligned) storage: vectorised loops and reductions then split every array
+    // into packets at the same places, so results do not depend on the thread's buffers.
+    Eigen::ArrayXd chol, alpha, v;
+    Eigen::ArrayXd packed, phi, dist;
     Eigen::ArrayXd px, py;  // neighbour coordinates, in factor order
   };
 
@@ -156,7 +163,7 @@ void LocalKriging::Impl::run(PointsRef Q, double* mean, double* var, Points* gme
           const Eigen::Index ia = static_cast<Eigen::Index>(w.key[static_cast<std::size_t>(a)]);
           w.px(a) = x(ia);
           w.py(a) = y(ia);
-          w.alpha[static_cast<std::size_t>(a)] = r(ia);
+          w.alpha(a) = r(ia);
         }
         // Squared distances of the strictly lower triangle, packed by columns, then one
         // vectorised pass of sqrt and exp over all of them.
@@ -164,9 +171,9 @@ void LocalKriging::Impl::run(PointsRef Q, double* mean, double* var, Points* gme
         for (Eigen::Index a = 0; a < ne; ++a)
           for (Eigen::Index b = a + 1; b < ne; ++b) {
             const double dx = w.px(b) - w.px(a), dy = w.py(b) - w.py(a);
-            w.packed[t++] = dx * dx + dy * dy;
+            w.packed(static_cast<Eigen::Index>(t++)) = dx * dx + dy * dy;
           }
-        Eigen::Map<Eigen::ArrayXd> packed(w.packed.data(), static_cast<Eigen::Index>(t));
+        auto packed = w.packed.head(static_cast<Eigen::Index>(t));
         packed = z2 * (-packed.sqrt() / beta).exp();
         t = 0;
         for (Eigen::Index a = 0; a < ne; ++a) {
@@ -190,17 +197,16 @@ void LocalKriging::Impl::run(PointsRef Q, double* mean, double* var, Points* gme
         backward_solve(w.chol.data(), n, w.alpha.data());
         w.cached = w.key;
       }
-      const Eigen::Index ne = static_cast<Eigen::Index>(n);
-      Eigen::Map<Eigen::ArrayXd> dist(w.dist.data(), ne);
+      Eigen::ArrayXd& dist = w.dist;
       dist = ((w.px - qx).square() + (w.py - qy).square()).sqrt();
       [[maybe_unused]] bool sing = dist.minCoeff() < kCoincident;
-      Eigen::Map<Eigen::ArrayXd> phi(w.phi.data(), ne);
+      Eigen::ArrayXd& phi = w.phi;
       phi = z2 * (-dist / beta).exp();
-      Eigen::Map<Eigen::ArrayXd>(w.v.data(), ne) = phi;
+      w.v = phi;
       // Eq. (4): mean = gamma^T theta + phi^T alpha
-      const double kr = (phi * Eigen::Map<const Eigen::ArrayXd>(w.alpha.data(), ne)).sum();
+      const double kr = (phi * w.alpha).sum();
       forward_solve(w.chol.data(), n, w.v.data());  // v = L^{-1} phi
-      const double quad = Eigen::Map<const Eigen::VectorXd>(w.v.data(), ne).squaredNorm();
+      const double quad = w.v.square().sum();
       mean[q] = params.K_PL + params.n_PL * base.gamma2(qx, qy) + kr;
       var[q] = std::max(0.0, sill - quad);
       if constexpr (kGrad) {
@@ -208,15 +214,15 @@ void LocalKriging::Impl::run(PointsRef Q, double* mean, double* var, Points* gme
         // d phi_i / dq = -(phi_i / beta) (q - q_i) / d_i, undefined at d_i = 0.
         double gmx = 0, gmy = 0, gvx = 0, gvy = 0;
         for (std::size_t a = 0; a < n; ++a) {
-          const double d = w.dist[a];
+          const double d = w.dist(static_cast<Eigen::Index>(a));
           if (d < kCoincident) continue;
           const Eigen::Index ai = static_cast<Eigen::Index>(a);
-          const double s = -w.phi[a] / (beta * d);
+          const double s = -w.phi(static_cast<Eigen::Index>(a)) / (beta * d);
           const double ddx = s * (qx - w.px(ai)), ddy = s * (qy - w.py(ai));
-          gmx += ddx * w.alpha[a];
-          gmy += ddy * w.alpha[a];
-          gvx += ddx * w.v[a];
-          gvy += ddy * w.v[a];
+          gmx += ddx * w.alpha(ai);
+          gmy += ddy * w.alpha(ai);
+          gvx += ddx * w.v(ai);
+          gvy += ddy * w.v(ai);
         }
         const double r2 = base.dist2(qx, qy);
         const double hx = qx - base.x, hy = qy - base.y;

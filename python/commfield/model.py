@@ -193,8 +193,8 @@ class ChannelModel:
             raise ValueError(f"unknown solver {solver!r}; allowed: {', '.join(SOLVERS)}")
         if solver == "sparse" and method != "mle":
             raise ValueError(
-                f"solver='sparse' fits the tapered likelihood (method='mle'); got method={method!r}: "
-                "use solver='local' for the subsampled WLS fit"
+                "solver='sparse' fits the tapered likelihood (method='mle'); got "
+                f"method={method!r}: use solver='local' for the subsampled WLS fit"
             )
         self.solver = solver
         self.k_neighbors = _positive_int(k_neighbors, "k_neighbors")
@@ -300,7 +300,9 @@ class ChannelModel:
         """
         if not isinstance(params, ChannelParams):
             raise ValueError(f"params must be a ChannelParams, got {type(params).__name__}")
-        model = cls(base, base_height, solver=solver, k_neighbors=k_neighbors, dense_limit=dense_limit)
+        model = cls(
+            base, base_height, solver=solver, k_neighbors=k_neighbors, dense_limit=dense_limit
+        )
         Xa, ya = model._check_samples(X, y, minimum=1)
         model.taper_range_ = None
         model._condition(Xa, ya, params, model._resolve_solver(Xa.shape[0]))

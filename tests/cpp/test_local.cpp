@@ -219,3 +219,19 @@ TEST(LocalKriging, BadInput) {
   EXPECT_THROW(local.predict_grad(qn), std::invalid_argument);
   EXPECT_THROW(local.connectivity(d.X, kNaN, false), std::invalid_argument);
 }
+
+TEST(LocalKriging, ResultsDoNotDependOnQueryOrderOrThreads) {
+  // Each query's result is a function of its neighbour set alone: bit for bit the same
+  // whichever thread computes it and whether its factor was shared with the query before.
+  const Data d = make_data(3000, 10);
+  std::mt19937_64 rng(20);
+  const Points q = uniform_points(5000, rng);
+  const Points rev = q.colwise().reverse();
+  const LocalKriging local(d.X, d.y, kParams, kBase, 37);
+  const PredictionGrad a = local.predict_grad(q), b = local.predict_grad(rev);
+  EXPECT_TRUE((a.mean.array() == b.mean.reverse().array()).all());
+  EXPECT_TRUE((a.std.array() == b.std.reverse().array()).all());
+  EXPECT_TRUE((a.grad_mean.array() == b.grad_mean.colwise().reverse().array()).all());
+  const Prediction p = local.predict(q);
+  EXPECT_TRUE((p.mean.array() == a.mean.array()).all());
+}

@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import warnings
 
+import commfield as cf
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from scipy.stats import multivariate_normal
-
-import commfield as cf
 from commfield import _core
+from scipy.stats import multivariate_normal
 
 BASE = (10.0, 10.0)
 HEIGHT = 0.5
@@ -27,7 +26,9 @@ def gamma2(X: np.ndarray) -> np.ndarray:
     return -10.0 * np.log10(d)
 
 
-def tapered_covariance(X: np.ndarray, zeta2: float, beta: float, omega2: float, theta: float) -> np.ndarray:
+def tapered_covariance(
+    X: np.ndarray, zeta2: float, beta: float, omega2: float, theta: float
+) -> np.ndarray:
     D = np.sqrt(((X[:, None, :] - X[None, :, :]) ** 2).sum(-1))
     r = D / theta
     taper = np.where(r < 1.0, (1.0 - np.minimum(r, 1.0)) ** 4 * (1.0 + 4.0 * r), 0.0)
@@ -90,9 +91,13 @@ def test_local_with_all_samples_is_dense(truth):
     rng = np.random.default_rng(3)
     Q = np.vstack([rng.uniform(0, 100, (500, 2)), X[:3], [BASE]])
     dense = cf.ChannelModel.from_params(FITTED_LIKE, X, y, BASE, HEIGHT, solver="dense")
-    local = cf.ChannelModel.from_params(FITTED_LIKE, X, y, BASE, HEIGHT, solver="local", k_neighbors=300)
-    for a, b in zip(local.predict(Q, return_std=True, return_grad=True),
-                    dense.predict(Q, return_std=True, return_grad=True)):
+    local = cf.ChannelModel.from_params(
+        FITTED_LIKE, X, y, BASE, HEIGHT, solver="local", k_neighbors=300
+    )
+    for a, b in zip(
+        local.predict(Q, return_std=True, return_grad=True),
+        dense.predict(Q, return_std=True, return_grad=True),
+    ):
         np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-8)
     la, ga = local.connectivity(Q, 25.0, return_grad=True)
     lb, gb = dense.connectivity(Q, 25.0, return_grad=True)
@@ -115,14 +120,19 @@ def test_local_grid_maps_and_gradients(truth):
     Q = rng.uniform(25, 65, (40, 2))
     _, gl = model.connectivity(Q, 25.0, return_grad=True)
     h, ok = 1e-5, 0
-    tree_order = lambda q: np.sort(np.argsort(((X - q) ** 2).sum(1))[:16])  # noqa: E731
+
+    def tree_order(q):
+        return np.sort(np.argsort(((X - q) ** 2).sum(1))[:16])
+
     for q, gq in zip(Q, gl):
         for axis in range(2):
             e = np.zeros(2)
             e[axis] = h
             if not np.array_equal(tree_order(q + e), tree_order(q - e)):
                 continue
-            fd = (model.connectivity([q + e], 25.0) - model.connectivity([q - e], 25.0))[0] / (2 * h)
+            fd = (model.connectivity([q + e], 25.0) - model.connectivity([q - e], 25.0))[0] / (
+                2 * h
+            )
             assert abs(fd - gq[axis]) <= 1e-6 + 1e-4 * abs(fd)
             ok += 1
     assert ok > 40
@@ -141,7 +151,7 @@ def test_local_inputs_any_array_like(truth):
     np.testing.assert_array_equal(model.predict(q32), model.predict(q32.astype(np.float64)))
 
 
-# -- the tapered sparse likelihood -------------------------------------------------------------------
+# -- the tapered sparse likelihood -----------------------------------------------------------
 @pytest.mark.parametrize("theta", [5.0, 20.0])
 def test_sparse_likelihood_equals_dense_tapered(truth, theta):
     X, y = truth.sample(n=300, seed=11)
@@ -169,7 +179,9 @@ def test_sparse_fit_warns_when_the_taper_is_short(truth):
     # The paper's beta = 50 m: a sparse taper is far below 4 beta.
     X, y = truth.sample(n=1500, seed=12)
     model, cats = fit_quietly(
-        cf.ChannelModel(BASE, HEIGHT, solver="sparse", fit_size=300), X, y,
+        cf.ChannelModel(BASE, HEIGHT, solver="sparse", fit_size=300),
+        X,
+        y,
         allowed=(cf.BoundWarning, cf.TaperWarning),
     )
     assert cf.TaperWarning in cats
@@ -188,7 +200,9 @@ def test_sparse_fit_with_a_long_enough_taper():
     params = cf.ChannelParams(K_PL=60.0, n_PL=2.0, zeta2=10.0, beta=1.5, omega2=0.5)
     t = cf.simulate_channel(grid, params, base=BASE, base_height=HEIGHT, seed=31)
     X, y = t.sample(n=1600, seed=32)
-    sparse, cats = fit_quietly(cf.ChannelModel(BASE, HEIGHT, solver="sparse", taper_range=20.0), X, y)
+    sparse, cats = fit_quietly(
+        cf.ChannelModel(BASE, HEIGHT, solver="sparse", taper_range=20.0), X, y
+    )
     assert cf.TaperWarning not in cats
     assert sparse.taper_range_ == 20.0
     dense, _ = fit_quietly(cf.ChannelModel(BASE, HEIGHT, solver="dense"), X, y)
@@ -202,7 +216,7 @@ def test_sparse_fit_with_a_long_enough_taper():
     assert np.median(np.abs(s1 / s0 - 1)) <= 0.02
 
 
-# -- the solver switch ---------------------------------------------------------------------------------
+# -- the solver switch ----------------------------------------------------------------------
 def test_auto_is_dense_up_to_the_limit_then_local(truth):
     X, y = truth.sample(n=400, seed=13)
     small, _ = fit_quietly(cf.ChannelModel(BASE, HEIGHT, dense_limit=400), X, y)
@@ -238,7 +252,7 @@ def test_wls_with_the_local_solver(truth):
     assert np.isfinite(model.predict(X[:10])).all()
 
 
-# -- bad input -------------------------------------------------------------------------------------------
+# -- bad input --------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "kwargs, match",
     [
@@ -294,5 +308,7 @@ def test_duplicates_get_the_nugget_floor_on_the_local_path(truth):
     X = np.vstack([X, X[:5]])
     y = np.concatenate([y, y[:5]])
     with pytest.warns(cf.NuggetWarning):
-        model = cf.ChannelModel.from_params(PAPER, X, y, BASE, HEIGHT, solver="local", k_neighbors=20)
+        model = cf.ChannelModel.from_params(
+            PAPER, X, y, BASE, HEIGHT, solver="local", k_neighbors=20
+        )
     assert np.isfinite(model.predict(X, return_std=True)[1]).all()
