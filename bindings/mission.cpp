@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -106,7 +107,8 @@ const char* const kConfigFields[] = {
     "n_robots", "dt", "n_steps", "P0", "psi_alpha", "psi_dmax", "psi_table", "dpsi_table",
     "Pbar", "kappa1", "kappa2", "rho", "eps1", "varsigma", "speed_limit", "arrive_tol",
     "mode2_exit_on_gradient", "wait_check_steps", "link_kind", "link_radius", "link_K",
-    "link_n", "link_sigma", "link_threshold", "record_every", "seed"};
+    "link_n", "link_sigma", "link_threshold", "record_every", "seed", "measure_snr",
+    "sample_event_count"};
 
 }  // namespace
 
@@ -160,6 +162,10 @@ void register_mission(py::module_& m) {
       .def_readwrite("link_threshold", &MissionConfig::link_threshold, "fading link threshold (dB)")
       .def_readwrite("record_every", &MissionConfig::record_every, "history period (steps) >= 1")
       .def_readwrite("seed", &MissionConfig::seed, "seed of the one generator (uint64)")
+      .def_readwrite("measure_snr", &MissionConfig::measure_snr,
+                     "robots keep the SNR of every cell they measure or receive over a link")
+      .def_readwrite("sample_event_count", &MissionConfig::sample_event_count,
+                     "raise 'samples' when a robot holds this many untaken cells (0: never)")
       .def("validate", &MissionConfig::validate, "Raise ValueError naming the first bad field")
       .def("__repr__", [](const py::object& self) {
         std::string s = "MissionConfig(";
@@ -202,15 +208,33 @@ void register_mission(py::module_& m) {
           "True SNR map (dB), (nx, ny); delivered iff snr_db at the robot's cell >= threshold")
       .def(
           "set_connectivity",
-          [](Mission& self, const py::object& lam, const py::object& gx, const py::object& gy) {
+          [](Mission& self, const py::object& lam, const py::object& gx, const py::object& gy,
+             const std::optional<int>& robot) {
             const DoubleArray a = as_doubles(lam, "lambda_bar"), b = as_doubles(gx, "grad_x"),
                               c = as_doubles(gy, "grad_y");
+            if (robot && *robot < 0)
+              throw py::value_error("set_connectivity: robot must be None (every robot) or an "
+                                    "index >= 0, got " + std::to_string(*robot));
             self.set_connectivity(grid_map(a, self.grid(), "lambda_bar"),
                                   grid_map(b, self.grid(), "grad_x"),
-                                  grid_map(c, self.grid(), "grad_y"));
+                                  grid_map(c, self.grid(), "grad_y"), robot.value_or(-1));
           },
-          py::arg("lambda_bar"), py::arg("grad_x"), py::arg("grad_y"),
-          "The planner's lambda_bar and its gradient at cell centres, each (nx, ny)")
+          py::arg("lambda_bar"), py::arg("grad_x"), py::arg("grad_y"), py::arg("robot") = py::none(),
+          "The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every "
+          "robot (robot=None) or for one robot's own model")
+      .def(
+          "take_measurements",
+          [](Mission& self, int k) {
+            const Mission::Measurements m = self.take_measurements(k);
+            py::array_t<std::int64_t> cells({static_cast<py::ssize_t>(m.cells.rows()), py::ssize_t{2}});
+            if (m.cells.size() > 0)
+              std::memcpy(cells.mutable_data(), m.cells.data(),
+                          sizeof(std::int64_t) * static_cast<std::size_t>(m.cells.size()));
+            return py::make_tuple(cells, Vector(m.snr_db));
+          },
+          py::arg("k"),
+          "(cells (m, 2) int64 [i, j], snr_db (m,)): the cells robot k measured or received "
+          "over a link since the last call, each once per mission (needs measure_snr)")
       .def(
           "set_robots",
           [](Mission& self, const py::object& pos, const py::object& modes,
@@ -255,7 +279,7 @@ void register_mission(py::module_& m) {
           },
           py::arg("max_steps"),
           "Run steps until one raises events (returned as [(robot, kind)], kind in 'stalled', "
-          "'arrived', 'gradient', 'wait_check', 'end'; robot -1 for 'end') or max_steps ran ([])")
+          "'arrived', 'gradient', 'wait_check', 'samples', 'end'; robot -1 for 'end') or max_steps ran ([])")
       .def("history", [](const Mission& self) {
         const History& h = self.history();
         const auto T = static_cast<py::ssize_t>(h.rows());
@@ -294,12 +318,14 @@ void register_mission(py::module_& m) {
           py::arg("k"), "f of Eq. (9) at robot k's position, (2,)")
       .def(
           "lambda_at",
-          [](const Mission& self, const py::object& pts) {
+          [](const Mission& self, const py::object& pts, int robot) {
             const DoubleArray a = as_doubles(pts, "points");
-            const auto r = self.lambda_at(points(a, "points", true));
+            const auto r = self.lambda_at(points(a, "points", true), robot);
             return py::make_tuple(r.lam, r.grad);
           },
-          py::arg("points"), "(lam (n,), grad (n, 2)): interpolated lambda_bar and gradient")
+          py::arg("points"), py::arg("robot") = 0,
+          "(lam (n,), grad (n, 2)): the lambda_bar and gradient robot `robot` plans on, "
+          "interpolated at the points")
       .def(
           "destinations",
           [](const Mission& self, const std::vector<int>& robots) {

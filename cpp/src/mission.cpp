@@ -70,6 +70,7 @@ const char* event_name(EventKind kind) {
     case EventKind::Arrived: return "arrived";
     case EventKind::Gradient: return "gradient";
     case EventKind::WaitCheck: return "wait_check";
+    case EventKind::Samples: return "samples";
     case EventKind::End: return "end";
   }
   return "unknown";
@@ -102,6 +103,8 @@ void MissionConfig::validate() const {
     finite("link_threshold", link_threshold);
   }
   at_least_one("record_every", record_every);
+  if (sample_event_count < 0)
+    bad("sample_event_count must be an integer >= 0 (0: never), got " + str(sample_event_count));
 }
 
 Mission::Mission(const Grid& grid, const MissionConfig& config)
@@ -111,8 +114,9 @@ Mission::Mission(const Grid& grid, const MissionConfig& config)
       link_kind_(link_kind_of(cfg_.link_kind)),
       rng_(cfg_.seed),
       fusion_(grid, cfg_.P0),
-      conn_(grid),
+      conn_(static_cast<std::size_t>(cfg_.n_robots), std::make_shared<const ConnectivityMap>(grid)),
       field_(GridMap::Zero(grid.nx(), grid.ny())),
+      snr_(GridMap::Zero(grid.nx(), grid.ny())),
       connected_(static_cast<std::size_t>(grid.size()), 1),
       pos_(Points::Zero(cfg_.n_robots, 2)),
       target_(Points::Zero(cfg_.n_robots, 2)),
@@ -131,6 +135,11 @@ Mission::Mission(const Grid& grid, const MissionConfig& config)
   events_.reserve(static_cast<std::size_t>(3 * cfg_.n_robots + 1));
   if (link_kind_ == kAlways || link_kind_ == kNever) draw_links();  // once and for all
   hist_.n_robots = cfg_.n_robots;
+  if (cfg_.measure_snr) {
+    known_.assign(static_cast<std::size_t>(cfg_.n_robots) * static_cast<std::size_t>(grid.size()), 0);
+    new_cells_.resize(static_cast<std::size_t>(cfg_.n_robots));
+    samples_raised_.assign(static_cast<std::size_t>(cfg_.n_robots), 0);
+  }
 }
 
 // ---------------------------------------------------------------------------------- set-up
@@ -155,11 +164,19 @@ void Mission::set_snr(const GridMapRef& snr_db, double threshold) {
     for (int j = 0; j < grid_.ny(); ++j)
       connected_[static_cast<std::size_t>(grid_.flat(i, j))] = snr_db(i, j) >= threshold;
   fusion_.set_region(connected_);
+  snr_ = snr_db;
+  snr_set_ = true;
 }
 
 void Mission::set_connectivity(const GridMapRef& lambda_bar, const GridMapRef& grad_x,
-                               const GridMapRef& grad_y) {
-  conn_.set(lambda_bar, grad_x, grad_y);
+                               const GridMapRef& grad_y, int robot) {
+  if (robot != -1) check_robot(robot, "set_connectivity");
+  auto map = std::make_shared<ConnectivityMap>(grid_);
+  map->set(lambda_bar, grad_x, grad_y);
+  if (robot == -1)
+    std::fill(conn_.begin(), conn_.end(), map);
+  else
+    conn_[static_cast<std::size_t>(robot)] = std::move(map);
 }
 
 void Mission::check_robot(int k, const char* what) const {
@@ -245,7 +262,7 @@ ControlTerms Mission::terms_at(int k, const Disk& disk) const {
 }
 
 Eigen::Vector2d Mission::f_at(int k, const Disk& disk) const {
-  return control_input(terms_at(k, disk), conn_.at(disk.x(), disk.y()), cfg_.rho);
+  return control_input(terms_at(k, disk), conn(k).at(disk.x(), disk.y()), cfg_.rho);
 }
 
 ControlTerms Mission::controller_terms(int k, const Eigen::Vector2d& xi) const {
@@ -263,13 +280,14 @@ Eigen::Vector2d Mission::control(int k) const {
   return f_at(k, d);
 }
 
-Mission::LambdaAt Mission::lambda_at(const PointsRef& points) const {
+Mission::LambdaAt Mission::lambda_at(const PointsRef& points, int robot) const {
+  check_robot(robot, "lambda_at");
   LambdaAt out{Vector(points.rows()), Points(points.rows(), 2)};
   for (Eigen::Index r = 0; r < points.rows(); ++r) {
     const double x = points(r, 0), y = points(r, 1);
     if (!std::isfinite(x) || !std::isfinite(y))
       bad("lambda_at: point " + str(r) + " = (" + str(x) + ", " + str(y) + ") must be finite");
-    const auto v = conn_.at(x, y);
+    const auto v = conn(robot).at(x, y);
     out.lam(r) = v.lam;
     out.grad.row(r) = v.grad.transpose();
   }
@@ -284,7 +302,7 @@ Mission::Destinations Mission::destinations(const std::vector<int>& robots) cons
     const int k = robots[static_cast<std::size_t>(r)];
     const Destination d =
         find_destination(grid_, local(k).information(), cfg_.Pbar,
-                         conn_.lambda_bar(), cfg_.varsigma, pos_.row(k).transpose());
+                         conn(k).lambda_bar(), cfg_.varsigma, pos_.row(k).transpose());
     out.targets.row(r) = d.q.transpose();
     out.found(r) = d.found;
   }
@@ -293,13 +311,54 @@ Mission::Destinations Mission::destinations(const std::vector<int>& robots) cons
 
 // ---------------------------------------------------------------------------------- stepping
 
-bool Mission::delivers(double x, double y) const {
+std::size_t Mission::cell_index(double x, double y) const {
   // The cell of a point inside the workspace; the upper edges belong to the last cells.
   const int i = std::clamp(static_cast<int>(std::floor((x - grid_.x0()) / grid_.cell())), 0,
                            grid_.nx() - 1);
   const int j = std::clamp(static_cast<int>(std::floor((y - grid_.y0()) / grid_.cell())), 0,
                            grid_.ny() - 1);
-  return connected_[static_cast<std::size_t>(grid_.flat(i, j))] != 0;
+  return static_cast<std::size_t>(grid_.flat(i, j));
+}
+
+bool Mission::delivers(double x, double y) const { return connected_[cell_index(x, y)] != 0; }
+
+void Mission::measure() {
+  const int n = cfg_.n_robots;
+  const auto cells = static_cast<std::size_t>(grid_.size());
+  for (int l = 0; l < n; ++l) {
+    const auto ll = static_cast<std::size_t>(l);
+    for (int j = 0; j < n; ++j) {
+      if (!links_[ll * static_cast<std::size_t>(n) + static_cast<std::size_t>(j)]) continue;
+      const std::size_t c = cell_index(pos_(j, 0), pos_(j, 1));
+      if (known_[ll * cells + c]) continue;
+      known_[ll * cells + c] = 1;
+      new_cells_[ll].push_back(static_cast<std::int64_t>(c));
+    }
+    if (cfg_.sample_event_count > 0 && !samples_raised_[ll] &&
+        static_cast<std::int64_t>(new_cells_[ll].size()) >= cfg_.sample_event_count) {
+      samples_raised_[ll] = 1;
+      events_.push_back({l, EventKind::Samples});
+    }
+  }
+}
+
+Mission::Measurements Mission::take_measurements(int k) {
+  check_robot(k, "take_measurements");
+  if (!cfg_.measure_snr)
+    throw std::logic_error("take_measurements: the mission was built with measure_snr = false");
+  auto& cells = new_cells_[static_cast<std::size_t>(k)];
+  const auto m = static_cast<Eigen::Index>(cells.size());
+  Measurements out{decltype(Measurements::cells)(m, 2), Vector(m)};
+  for (Eigen::Index r = 0; r < m; ++r) {
+    const std::int64_t c = cells[static_cast<std::size_t>(r)];
+    const std::int64_t i = c / grid_.ny(), j = c % grid_.ny();
+    out.cells(r, 0) = i;
+    out.cells(r, 1) = j;
+    out.snr_db(r) = snr_(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j));
+  }
+  cells.clear();
+  samples_raised_[static_cast<std::size_t>(k)] = 0;
+  return out;
 }
 
 void Mission::draw_links() {
@@ -358,6 +417,8 @@ void Mission::step_once() {
   }
   // 2. Robot-robot links.
   if (link_kind_ == kDisk || link_kind_ == kFading) draw_links();  // else fixed
+  // 2b. SNR measurements, kept by each robot and shared over its links.
+  if (cfg_.measure_snr) measure();
   // 3. Fusion center (Eq. 3).
   for (int k = 0; k < n; ++k) {
     const auto kk = static_cast<std::size_t>(k);
@@ -428,6 +489,8 @@ void Mission::step_once() {
 std::vector<Event> Mission::advance(std::int64_t max_steps) {
   if (max_steps < 0) bad("max_steps must be >= 0, got " + str(max_steps));
   if (!robots_set_) throw std::logic_error("Mission.advance: call set_robots first");
+  if (cfg_.measure_snr && !snr_set_)
+    throw std::logic_error("Mission.advance: measure_snr needs the SNR map; call set_snr first");
   if (hist_.rows() == 0) {
     // Room for the whole run's rows (up to a million; beyond, the vectors grow as needed).
     const std::size_t rows = static_cast<std::size_t>(

@@ -4,6 +4,7 @@
 /// assessments, the robot-robot links, the controller and the motion of each mode, and runs
 /// step after step until an event that the driving strategy must decide on.
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,12 @@ struct MissionConfig {
   double link_sigma = 4.0;       ///< fading: std (dB) >= 0 of a fresh draw per pair and step
   double link_threshold = 25.0;  ///< fading: linked iff K - 10 n log10 d + N(0, sigma^2) >= this
   int record_every = 1;          ///< history sample period (steps) >= 1
+  /// Each robot measures the true SNR of its cell every step and keeps every cell it has
+  /// measured or received from a linked robot (online channel learning); needs set_snr.
+  bool measure_snr = false;
+  /// With measure_snr: a robot raises "samples" once it holds this many measured cells not
+  /// yet taken by take_measurements (0: never).
+  std::int64_t sample_event_count = 0;
   std::uint64_t seed = 0;        ///< the one generator: observation noise and link draws
 
   void validate() const;
@@ -52,8 +59,8 @@ struct MissionConfig {
 enum class Mode : int { Stopped = 0, Gradient = 1, GoTo = 2, Wait = 3 };
 
 /// @brief What a step can raise for the driving strategy.
-enum class EventKind { Stalled, Arrived, Gradient, WaitCheck, End };
-/// @brief "stalled", "arrived", "gradient", "wait_check", "end".
+enum class EventKind { Stalled, Arrived, Gradient, WaitCheck, Samples, End };
+/// @brief "stalled", "arrived", "gradient", "wait_check", "samples", "end".
 const char* event_name(EventKind kind);
 
 struct Event {
@@ -80,7 +87,9 @@ struct History {
 /// One step t -> t + dt, robots held at xi during the step:
 ///  1. robot k delivers iff snr_db at its cell >= threshold (Eq. 2);
 ///  2. robot-robot links are drawn (symmetric, diagonal true; fading: one normal per pair
-///     a < b in order, before the step's observation noise);
+///     a < b in order, before the step's observation noise); with measure_snr each robot l
+///     keeps the SNR of the cell of every robot linked to it (itself included), and raises
+///     "samples" (before the step's other events) when sample_event_count new cells wait;
 ///  3. fusion-center filter (Eq. 3) over each delivering robot's disk, robots in index order;
 ///  4. local assessments (Eq. 10): P_l takes the disks of every delivering j in {l} and the
 ///     robots linked to l, j in index order;
@@ -103,9 +112,10 @@ class Mission {
   /// center iff snr_db at its cell >= threshold; C = {snr_db >= threshold}. Default: every
   /// cell connected.
   void set_snr(const GridMapRef& snr_db, double threshold);
-  /// @brief The planner's lambda_bar and its gradient at cell centres (default 1 and 0).
+  /// @brief The planner's lambda_bar and its gradient at cell centres (default 1 and 0),
+  /// for every robot (robot = -1) or for robot k only (its own channel model).
   void set_connectivity(const GridMapRef& lambda_bar, const GridMapRef& grad_x,
-                        const GridMapRef& grad_y);
+                        const GridMapRef& grad_y, int robot = -1);
   /// @brief Positions (N, 2) inside the workspace, modes (N) in 0..3, targets (N, 2) (used
   /// in mode 2, where they must lie inside the workspace).
   void set_robots(const PointsRef& positions, const Eigen::Ref<const Eigen::VectorXi>& modes,
@@ -142,8 +152,16 @@ class Mission {
     Vector lam;   ///< (n)
     Points grad;  ///< (n, 2)
   };
-  /// @brief The interpolated lambda_bar and gradient the controller uses, at each point.
-  LambdaAt lambda_at(const PointsRef& points) const;
+  /// @brief The interpolated lambda_bar and gradient robot k's controller uses, at each point.
+  LambdaAt lambda_at(const PointsRef& points, int robot = 0) const;
+
+  struct Measurements {
+    Eigen::Matrix<std::int64_t, Eigen::Dynamic, 2, Eigen::RowMajor> cells;  ///< (m, 2): i, j
+    Vector snr_db;                                                          ///< (m)
+  };
+  /// @brief The cells robot k has measured or received (measure_snr) since the last call,
+  /// in the order it got them, each once per mission, with their SNR (dB).
+  Measurements take_measurements(int k);
 
   struct Destinations {
     Points targets;   ///< (n, 2); a robot's own position where none was found
@@ -160,6 +178,8 @@ class Mission {
   void check_target(int k, int mode, double x, double y) const;
   void set_mode(int k, int mode);
   bool delivers(double x, double y) const;
+  std::size_t cell_index(double x, double y) const;
+  void measure();
   void draw_links();
   void step_once();
   void record();
@@ -176,8 +196,15 @@ class Mission {
   Rng rng_;
   FusionFilter fusion_;
   std::vector<LocalAssessment> local_;  // one per robot; a single shared one for "always"
-  ConnectivityMap conn_;
+  const ConnectivityMap& conn(int k) const { return *conn_[static_cast<std::size_t>(k)]; }
+  // Robot k plans on *conn_[k]; robots without a model of their own share one map.
+  std::vector<std::shared_ptr<const ConnectivityMap>> conn_;
   GridMap field_;
+  GridMap snr_;
+  bool snr_set_ = false;
+  std::vector<std::uint8_t> known_;                  // measure_snr: (N, n_cells) cells robot l has
+  std::vector<std::vector<std::int64_t>> new_cells_;  // flat cells not yet taken, per robot
+  std::vector<std::uint8_t> samples_raised_;
   std::vector<std::uint8_t> connected_;  // snr_db >= threshold, per cell
 
   Points pos_, target_;
