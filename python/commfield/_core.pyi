@@ -96,7 +96,7 @@ class MissionConfig:
     """
     Every parameter of a mission kernel (m, s, dB); MissionConfig(**fields), validate() raises ValueError naming a bad field
     """
-    fields: typing.ClassVar[tuple] = ('n_robots', 'dt', 'n_steps', 'P0', 'psi_alpha', 'psi_dmax', 'psi_table', 'dpsi_table', 'Pbar', 'kappa1', 'kappa2', 'rho', 'eps1', 'varsigma', 'speed_limit', 'arrive_tol', 'mode2_exit_on_gradient', 'wait_check_steps', 'link_kind', 'link_radius', 'link_K', 'link_n', 'link_sigma', 'link_threshold', 'record_every', 'seed')
+    fields: typing.ClassVar[tuple] = ('n_robots', 'dt', 'n_steps', 'P0', 'psi_alpha', 'psi_dmax', 'psi_table', 'dpsi_table', 'Pbar', 'kappa1', 'kappa2', 'rho', 'eps1', 'varsigma', 'speed_limit', 'arrive_tol', 'mode2_exit_on_gradient', 'wait_check_steps', 'link_kind', 'link_radius', 'link_K', 'link_n', 'link_sigma', 'link_threshold', 'record_every', 'seed', 'measure_snr', 'sample_event_count')
     def __init__(self, **kwargs) -> None:
         ...
     def __repr__(self) -> str:
@@ -218,6 +218,14 @@ class MissionConfig:
     def link_threshold(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def measure_snr(self) -> bool:
+        """
+        robots keep the SNR of every cell they measure or receive over a link
+        """
+    @measure_snr.setter
+    def measure_snr(self, arg0: bool) -> None:
+        ...
+    @property
     def mode2_exit_on_gradient(self) -> bool:
         """
         raise 'gradient' in mode 2 once ||f|| >= eps1 (the paper's literal rule)
@@ -282,6 +290,14 @@ class MissionConfig:
     def rho(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def sample_event_count(self) -> int:
+        """
+        raise 'samples' when a robot holds this many untaken cells (0: never)
+        """
+    @sample_event_count.setter
+    def sample_event_count(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
     def seed(self) -> int:
         """
         seed of the one generator (uint64)
@@ -329,7 +345,7 @@ class Mission:
         ...
     def advance(self, max_steps: typing.SupportsInt | typing.SupportsIndex) -> list:
         """
-        Run steps until one raises events (returned as [(robot, kind)], kind in 'stalled', 'arrived', 'gradient', 'wait_check', 'end'; robot -1 for 'end') or max_steps ran ([])
+        Run steps until one raises events (returned as [(robot, kind)], kind in 'stalled', 'arrived', 'gradient', 'wait_check', 'samples', 'end'; robot -1 for 'end') or max_steps ran ([])
         """
     def control(self, k: typing.SupportsInt | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
@@ -349,9 +365,9 @@ class Mission:
         """
         time (T,), position (T, N, 2), mode (T, N), delivered (T, N), mean_P (T,), mean_P_connected (T,)
         """
-    def lambda_at(self, points: typing.Any) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
+    def lambda_at(self, points: typing.Any, robot: typing.SupportsInt | typing.SupportsIndex = 0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
-        (lam (n,), grad (n, 2)): interpolated lambda_bar and gradient
+        (lam (n,), grad (n, 2)): the lambda_bar and gradient robot `robot` plans on, interpolated at the points
         """
     def modes(self) -> numpy.typing.NDArray[numpy.int64]:
         ...
@@ -361,9 +377,9 @@ class Mission:
         """
         Fusion-center estimate, (nx, ny)
         """
-    def set_connectivity(self, lambda_bar: typing.Any, grad_x: typing.Any, grad_y: typing.Any) -> None:
+    def set_connectivity(self, lambda_bar: typing.Any, grad_x: typing.Any, grad_y: typing.Any, robot: typing.SupportsInt | typing.SupportsIndex | None = None) -> None:
         """
-        The planner's lambda_bar and its gradient at cell centres, each (nx, ny)
+        The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every robot (robot=None) or for one robot's own model
         """
     def set_field(self, s: typing.Any) -> None:
         """
@@ -383,6 +399,10 @@ class Mission:
         """
     def step(self) -> int:
         ...
+    def take_measurements(self, k: typing.SupportsInt | typing.SupportsIndex) -> tuple[numpy.typing.NDArray[numpy.int64], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
+        """
+        (cells (m, 2) int64 [i, j], snr_db (m,)): the cells robot k measured or received over a link since the last call, each once per mission (needs measure_snr)
+        """
     def targets(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
         ...
     def time(self) -> float:

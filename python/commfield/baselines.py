@@ -428,6 +428,7 @@ class Oracle(CommunicationAware):
     """
 
     name = "oracle"
+    learns_channel = False  # it plans on the true channel
 
     def __init__(
         self,

@@ -25,6 +25,13 @@ def mode_switches(mode: np.ndarray) -> np.ndarray:
     return (m[1:] != m[:-1]).sum(axis=0) if m.shape[0] > 1 else np.zeros(m.shape[1], dtype=np.int64)
 
 
+def _planner_maps(ds: Any, n: int) -> list[Any]:
+    if "lambda_bar_robot" in ds:
+        maps = np.asarray(ds["lambda_bar_robot"].transpose("robot", "x", "y").values)
+        return [maps[k] for k in range(n)]
+    return [np.asarray(ds["lambda_bar"].transpose("x", "y").values)] * n
+
+
 def compute(ds: Any) -> dict[str, Any]:
     """Metrics of a run.
 
@@ -44,7 +51,10 @@ def compute(ds: Any) -> dict[str, Any]:
     - ``rmse_C``: RMSE of s_hat against s over C at T;
     - ``Pi_T``: Pi(T) = integral of P over W at T (field units^2 m^2);
     - ``mean_P_T`` (Pi(T)/|W|) and ``mean_P_connected_T`` (mean of P over C) at T;
-    - ``T`` (s), ``C_share`` (|C| / |W|).
+    - ``T`` (s), ``C_share`` (|C| / |W|);
+    - ``lambda_agreement``: per robot, the share of cells where the lambda-bar it planned
+      on at T (its last online update, else the initial map) predicts the true
+      connectivity (lambda-bar >= 0.5 iff in C).
     """
     conn = np.asarray(ds["connected"].transpose("time", "robot").values).astype(bool)
     mode = np.asarray(ds["mode"].transpose("time", "robot").values).astype(np.int64)
@@ -82,6 +92,7 @@ def compute(ds: Any) -> dict[str, Any]:
         "Pi_T": float(P.sum() * hx * hy),
         "mean_P_T": float(np.asarray(ds["mean_P"].values)[-1]),
         "mean_P_connected_T": float(np.asarray(ds["mean_P_connected"].values)[-1]),
+        "lambda_agreement": [float(np.mean((lam >= 0.5) == C)) for lam in _planner_maps(ds, n)],
     }
     return out
 

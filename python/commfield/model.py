@@ -228,14 +228,7 @@ class ChannelModel:
                 self.fit_size, self.n_starts, self.max_evaluations, lo, hi,
             )
         else:
-            Xf, yf = Xa, ya
-            if solver == "local" and Xa.shape[0] > self.fit_size:
-                stride = -(-Xa.shape[0] // self.fit_size)
-                Xf, yf = Xa[::stride], ya[::stride]
-                note = (
-                    f" fitted on {Xf.shape[0]} of {Xa.shape[0]} samples (every {stride}th);"
-                )
-            p, rep = self._fit_dense(Xf, yf)
+            p, rep, note = self._fit_subsampled(Xa, ya, solver)
         params = ChannelParams._from_core(p)
         self.report_ = FitReport(
             method=rep["method"],
@@ -266,6 +259,20 @@ class ChannelModel:
             )
         self._condition(Xa, ya, params, solver)
         return self
+
+    def _fit_subsampled(
+        self, X: NDArray[np.float64], y: NDArray[np.float64], solver: str
+    ) -> tuple[Any, dict[str, Any], str]:
+        """The dense fit, of an evenly strided subsample of ``fit_size`` samples for the
+        local solver: ``(core params, report, note)``. Warns about nothing."""
+        note = ""
+        if solver == "local" and X.shape[0] > self.fit_size:
+            m = X.shape[0]
+            stride = -(-m // self.fit_size)
+            X, y = X[::stride], y[::stride]
+            note = f" fitted on {X.shape[0]} of {m} samples (every {stride}th);"
+        p, rep = self._fit_dense(X, y)
+        return p, rep, note
 
     def _fit_dense(
         self, X: NDArray[np.float64], y: NDArray[np.float64]

@@ -267,6 +267,27 @@ class LearningSection(_Section):
         kind="str", choices=("mle", "wls", "truth"),
     )
     sample_fraction: float = _param(0.005, "share of the cells sampled before the mission (paper: 0.5 %)", "", gt=0, le=1)
+    channel_learning: str = _param(
+        "initial",
+        "'initial': learn once from the samples before the mission (the paper); 'online': "
+        "each robot also keeps the SNR of every cell it measures (every step) or receives "
+        "over a robot-robot link, and updates its own channel model on the schedule below",
+        kind="str", choices=("initial", "online"),
+    )
+    online_every: float = _param(20.0, "online: update each robot's model every this many seconds (0: not by time)", "s", ge=0)
+    online_samples: int = _param(0, "online: also update a robot's model once it holds this many new cells (0: not by count)", kind="int", ge=0)
+    online_refit: bool = _param(
+        False,
+        "online: refit the parameters at each update (method, on a subsample of 1 000 for many "
+        "samples); false: keep the initial parameters and update only the kriging",
+        kind="bool",
+    )
+    online_latency: float = _param(
+        2.0,
+        "online: an update is computed while the mission runs and used this long after it "
+        "starts (a fixed step, so a seed still fixes the run)", "s", gt=0,
+    )
+    online_neighbors: int = _param(64, "online: the k nearest samples each prediction conditions on", kind="int", ge=1)
 
 
 @dataclass(frozen=True)
@@ -464,6 +485,12 @@ class Scenario:
             raise ValueError(
                 f"scenario key 'field.width_min' = {f.width_min!r} is not allowed; allowed: a "
                 f"number <= field.width_max = {f.width_max!r}"
+            )
+        ln = self.learning
+        if ln.channel_learning == "online" and ln.online_every == 0 and ln.online_samples == 0:
+            raise ValueError(
+                "scenario key 'learning.online_every' = 0 and 'learning.online_samples' = 0: online "
+                "learning needs a schedule; allowed: online_every > 0 s or online_samples >= 1"
             )
         if f.kind == "file" and not f.path:
             raise ValueError("scenario key 'field.path' is empty; allowed: a .npy file path (needed by field.kind = 'file')")

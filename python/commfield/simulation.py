@@ -35,6 +35,7 @@ from .channel import ChannelParams, ChannelTruth, simulate_channel
 from .fields import make_field
 from .grid import Grid
 from .model import PARAM_NAMES, ChannelModel
+from .online import OnlineLearner
 from .scenario import Scenario
 from .strategies import Context, Decision, Mode, Strategy, get_strategy
 
@@ -91,6 +92,20 @@ def build_world(scenario: Scenario, field: Any = None) -> World:
 
 
 _WORLD_KEYS = ("seed", "workspace", "channel", "learning", "field")
+# Learning keys that act during the mission, not on the world it starts from.
+_MISSION_LEARNING_KEYS = ("channel_learning", "online_every", "online_samples", "online_refit",
+                          "online_latency", "online_neighbors")
+
+
+def world_key(scenario: Scenario) -> dict[str, Any]:
+    """What a :class:`World` depends on: runs with equal keys can share one world."""
+    key: dict[str, Any] = {"seed": int(scenario.seed)}
+    for name in _WORLD_KEYS[1:]:
+        d = getattr(scenario, name).to_dict()
+        if name == "learning":
+            d = {k: v for k, v in d.items() if k not in _MISSION_LEARNING_KEYS}
+        key[name] = d
+    return key
 
 
 def _kernel() -> tuple[Any, Any]:
@@ -134,6 +149,9 @@ def mission_config(scenario: Scenario, config: Any = None) -> Any:
     config.link_threshold = ln.threshold
     config.record_every = r.record_every
     config.seed = sc.mission_seed()
+    online = sc.learning.channel_learning == "online"
+    config.measure_snr = online
+    config.sample_event_count = sc.learning.online_samples if online else 0
     return config
 
 
@@ -144,11 +162,15 @@ class LoopStats:
     n_decisions: int
 
 
-def drive(ctx: Context, strategy: Strategy, *, progress: bool = False) -> LoopStats:
+def drive(
+    ctx: Context, strategy: Strategy, *, progress: bool = False, learner: OnlineLearner | None = None
+) -> LoopStats:
     """The event loop: ``advance`` -> strategy decisions -> ``set_robot`` until ``"end"``.
 
     The kernel runs until a step raises events (or, if the strategy has
-    ``tick_seconds``, until the next tick, when ``on_tick`` is asked too). The robots
+    ``tick_seconds``, until the next tick, when ``on_tick`` is asked too; or until the
+    online ``learner`` has an update to hand over or to start). At a step where several
+    are due: the learner's updates first, then the events, then the tick. The robots
     must already be placed (``set_robots``). Returns the loop's wall time and counts.
     """
     mission = ctx.mission
@@ -170,13 +192,23 @@ def drive(ctx: Context, strategy: Strategy, *, progress: bool = False) -> LoopSt
             limit = chunk
             if tick:
                 limit = min(limit, max(1, next_tick - done))
+            stop = learner.next_stop() if learner is not None else None
+            if stop is not None:
+                limit = min(limit, max(1, stop - done))
             events = mission.advance(limit)
             done = int(mission.step())
             if bar is not None:
                 bar.update(done - bar.n)
+            if any(kind == "end" for _, kind in events):
+                break
+            if learner is not None:
+                sampled = [k for k, kind in events if kind == "samples"]
+                if sampled:
+                    events = [e for e in events if e[1] != "samples"]
+                for d in learner.at_step(ctx, strategy, done, sampled):
+                    _apply(ctx, d)
+                    n_decisions += 1
             if events:
-                if any(kind == "end" for _, kind in events):
-                    break
                 n_events += len(events)
                 for d in strategy.on_events(ctx, events):
                     _apply(ctx, d)
@@ -238,8 +270,9 @@ def run(
     else:
         if field is not None:
             raise ValueError("give either field or world, not both (a world holds its field)")
+        mine, theirs = world_key(world.scenario), world_key(sc)
         for key in _WORLD_KEYS:
-            if getattr(world.scenario, key) != getattr(sc, key):
+            if mine[key] != theirs[key]:
                 raise ValueError(
                     f"world was built for a scenario with a different '{key}'; the world's "
                     f"{', '.join(_WORLD_KEYS)} must match the scenario's"
@@ -266,11 +299,55 @@ def run(
         if len(d) > 2 and d[2] is not None:
             targets[int(d[0])] = d[2]
     mission.set_robots(starts, modes.astype(np.int32), targets)
-    stats = drive(ctx, strategy, progress=progress)
-    return Run(_dataset(sc, world, mission, strategy, stats))
+    learner = OnlineLearner(world, mission) if sc.learning.channel_learning == "online" else None
+    try:
+        stats = drive(ctx, strategy, progress=progress, learner=learner)
+        if learner is not None:
+            learner.finish()
+    finally:
+        if learner is not None:
+            learner.close()
+    return Run(_dataset(sc, world, mission, strategy, stats, learner))
 
 
-def _dataset(sc: Scenario, world: World, mission: Any, strategy: Any, stats: LoopStats) -> Any:
+def _online_record(sc: Scenario, world: World, learner: OnlineLearner | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Attributes and variables of the online learning (attributes only with "initial")."""
+    ln = sc.learning
+    attrs: dict[str, Any] = {"channel_learning": ln.channel_learning}
+    if learner is None:
+        return attrs, {}
+    ups = learner.updates
+    attrs.update({
+        "online_every": float(ln.online_every),
+        "online_samples": int(ln.online_samples),
+        "online_refit": int(bool(ln.online_refit)),
+        "online_latency": float(ln.online_latency),
+        "online_neighbors": int(ln.online_neighbors),
+        "online_updates": len(ups),
+        "online_skipped": int(learner.skipped),
+        "online_compute_seconds": float(sum(u.seconds for u in ups)),
+        "online_wait_seconds": float(learner.wait_seconds),
+    })
+    dt = float(sc.run.dt)
+    lam = np.stack([world.lambda_bar if m is None else m for m in learner.final_maps])
+    u = ("update",)
+    data: dict[str, Any] = {
+        "update_robot": (u, np.array([x.robot for x in ups], dtype=np.int64), {"long_name": "robot whose model was updated"}),
+        "update_reason": (u, np.array([x.reason for x in ups], dtype=str), {"long_name": "what triggered it: time or samples"}),
+        "update_start": (u, np.array([x.trigger_step * dt for x in ups]), {"long_name": "time the update began", "units": "s"}),
+        "update_time": (u, np.array([x.apply_step * dt for x in ups]), {"long_name": "time the robot began to plan on it", "units": "s"}),
+        "update_samples": (u, np.array([x.n_samples for x in ups], dtype=np.int64), {"long_name": "samples the model conditions on"}),
+        "update_params": (("update", "param"), np.array([x.params for x in ups], dtype=np.float64).reshape(len(ups), len(PARAM_NAMES)),
+                          {"long_name": "channel parameters of the update (K_PL dB, n_PL, zeta2 dB^2, beta m, omega2 dB^2)"}),
+        "update_seconds": (u, np.array([x.seconds for x in ups]), {"long_name": "wall time of the update's computation", "units": "s"}),
+        "lambda_bar_robot": (("robot", "x", "y"), lam, {"long_name": "lambda-bar each robot planned on at T (its last update)"}),
+        "samples_robot": (("robot", "x", "y"), learner.known_maps(), {"long_name": "cells whose SNR each robot knew at T"}),
+    }
+    return attrs, data
+
+
+def _dataset(sc: Scenario, world: World, mission: Any, strategy: Any, stats: LoopStats,
+             learner: OnlineLearner | None = None) -> Any:
     import xarray as xr
 
     from . import __version__
@@ -318,6 +395,8 @@ def _dataset(sc: Scenario, world: World, mission: Any, strategy: Any, stats: Loo
         "n_events": int(stats.n_events),
         "n_decisions": int(stats.n_decisions),
     }
+    online_attrs, online_vars = _online_record(sc, world, learner)
+    attrs.update(online_attrs)
     modes = np.asarray(h["mode"]).astype(np.int8)
     ds = xr.Dataset(
         {
@@ -342,11 +421,13 @@ def _dataset(sc: Scenario, world: World, mission: Any, strategy: Any, stats: Loo
                         {"long_name": "packets delivered to the fusion center"}),
             "samples": (("sample", "xy"), world.samples, {"long_name": "channel learning sample positions", "units": "m"}),
             "sample_snr_db": (("sample",), world.sample_snr_db, {"long_name": "sampled SNR", "units": "dB"}),
+            **online_vars,
         },
         coords={
             "time": ("time", np.asarray(h["time"], dtype=np.float64), {"units": "s"}),
             "robot": ("robot", np.arange(n, dtype=np.int64)),
             "xy": ("xy", np.array(["x", "y"])),
+            **({"param": ("param", np.array(PARAM_NAMES))} if online_vars else {}),
             "x": ("x", grid.x(), {"units": "m", "long_name": "cell centre x"}),
             "y": ("y", grid.y(), {"units": "m", "long_name": "cell centre y"}),
         },

@@ -147,6 +147,13 @@ class Strategy(ABC):
         """Periodic decisions (every ``tick_seconds``; default: none)."""
         return []
 
+    def on_channel_update(
+        self, ctx: Context, robot: int, lambda_bar: NDArray[np.float64], grad: NDArray[np.float64]
+    ) -> list[Decision]:
+        """A new channel model of ``robot`` (online learning): its lambda-bar (nx, ny) and
+        gradient (nx, ny, 2). Default: ignored (the strategy keeps the maps it planned on)."""
+        return []
+
     def describe(self) -> dict[str, Any]:
         """Settings to record with a run (name and parameters)."""
         return {"strategy": self.name}
@@ -204,6 +211,9 @@ class CommunicationAware(Strategy):
     """
 
     name = "aware"
+    #: Whether the robots plan on the channel models online learning updates (False for
+    #: planners whose maps do not come from the learned channel).
+    learns_channel = True
 
     def __init__(
         self,
@@ -247,10 +257,11 @@ class CommunicationAware(Strategy):
     def setup(self, ctx: Context) -> list[Decision]:
         self._params(ctx.scenario)
         lam, grad = self.planner_maps(ctx)
-        self._lam = np.ascontiguousarray(lam, dtype=np.float64)
+        lam = np.ascontiguousarray(lam, dtype=np.float64)
         ctx.mission.set_connectivity(
-            self._lam, np.ascontiguousarray(grad[..., 0]), np.ascontiguousarray(grad[..., 1])
+            lam, np.ascontiguousarray(grad[..., 0]), np.ascontiguousarray(grad[..., 1])
         )
+        self._lam = [lam] * ctx.n_robots  # per robot: online learning gives each its own
         self._waits: dict[int, _Wait] = {}
         self._anchor: dict[int, tuple[float, float]] = {}
         self._excluded: dict[int, NDArray[np.bool_]] = {}
@@ -278,6 +289,21 @@ class CommunicationAware(Strategy):
         plan = [(k, kind) for k, kind in plan if k not in out]
         out.update(self._plan(ctx, plan))
         return list(out.values())
+
+    def on_channel_update(
+        self, ctx: Context, robot: int, lambda_bar: NDArray[np.float64], grad: NDArray[np.float64]
+    ) -> list[Decision]:
+        """The robot plans on its new model from now on: the kernel's controller (Eq. 9) and
+        destination search (Eq. 12) for that robot, and this planner's own searches. The
+        robot's current mode and destination stand."""
+        if not self.learns_channel:
+            return []
+        lam = np.ascontiguousarray(lambda_bar, dtype=np.float64)
+        ctx.mission.set_connectivity(
+            lam, np.ascontiguousarray(grad[..., 0]), np.ascontiguousarray(grad[..., 1]), robot=robot
+        )
+        self._lam[robot] = lam
+        return []
 
     def on_tick(self, ctx: Context) -> list[Decision]:
         """Progress guard: a robot in mode 1 since the last tick that moved less than
@@ -398,7 +424,7 @@ class CommunicationAware(Strategy):
             if mask is not None:
                 ok &= ~mask[i0:i1, j0:j1]
             if ok.any():
-                score = np.where(ok, self._lam[i0:i1, j0:j1] * np.exp(-self.varsigma * d), -np.inf)
+                score = np.where(ok, self._lam[k][i0:i1, j0:j1] * np.exp(-self.varsigma * d), -np.inf)
                 a = int(np.argmax(score))
                 bi, bj = divmod(a, j1 - j0)
                 if whole or score[bi, bj] >= np.exp(-self.varsigma * R):
@@ -415,6 +441,7 @@ class Oblivious(CommunicationAware):
     packets get through (the wait guard works as in :class:`CommunicationAware`)."""
 
     name = "oblivious"
+    learns_channel = False
 
     def planner_maps(self, ctx: Context) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         shape = ctx.grid.shape

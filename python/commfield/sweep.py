@@ -6,7 +6,8 @@ is the set of runs::
     name = "threshold"        # optional label (default: the file's stem)
     root_seed = 2024          # every run's seed derives from it (default 0)
     base = "paper"            # "paper", a scenario file (relative to this file), or a table
-    reference = "aware"       # the strategy paired differences are taken against
+    reference = "aware"       # paired differences are taken against this strategy
+                              # (or against one value of an axis: "learning.channel_learning=initial")
     curve_points = 101        # samples of the Pi(t) curve kept per run (>= 2)
 
     [set]                     # optional: changes to the base before the axes
@@ -162,6 +163,7 @@ HEADLINE_METRICS: tuple[tuple[str, str, str], ...] = (
     ("mean_P_connected_T", "mean P over C", "low"),
     ("explored_share_C", "C explored", "high"),
     ("connected_share.mean", "time connected", "high"),
+    ("connected_share_mode1.mean", "connected in mode 1", "high"),
     ("rmse_C", "RMSE over C", "low"),
     ("packets.total", "packets", "high"),
     ("time_to_connect.outside", "time to connect (s)", "low"),
@@ -378,9 +380,9 @@ def load_sweep(source: str | os.PathLike[str] | dict[str, Any]) -> SweepSpec:
     reference = data.get("reference")
     if reference is None:
         reference = "aware" if "aware" in strategies else strategies[0]
-    elif not isinstance(reference, str) or reference not in strategies:
+    elif not isinstance(reference, str) or ("=" not in reference and reference not in strategies):
         raise ValueError(f"sweep key 'reference' = {reference!r} is not allowed; allowed: one of the swept "
-                         f"strategies ({', '.join(strategies)})")
+                         f"strategies ({', '.join(strategies)}) or '<axis key>=<value>' of a swept axis")
 
     # other axes: check each value alone first (clear messages), then every combination
     axes: list[tuple[str, tuple[Any, ...]]] = []
@@ -405,6 +407,15 @@ def load_sweep(source: str | os.PathLike[str] | dict[str, Any]) -> SweepSpec:
         if len({json.dumps(_plain(c)) for c in canon}) != len(canon):
             raise ValueError(f"sweep axis '{key}' repeats a value: {list(vals)!r}")
         axes.append((key, tuple(canon)))
+
+    if "=" in reference:
+        ref_key, ref_value = reference.split("=", 1)
+        values = dict(axes).get(ref_key.strip())
+        if values is None or ref_value.strip() not in [str(_axis_column(v)) for v in values]:
+            swept = ", ".join(f"{k}={_axis_column(v)}" for k, vs in axes for v in vs) or "no axis but seeds and strategies"
+            raise ValueError(f"sweep key 'reference' = {reference!r} is not allowed; allowed: a swept strategy "
+                             f"({', '.join(strategies)}) or one value of a swept axis ({swept})")
+        reference = f"{ref_key.strip()}={ref_value.strip()}"
 
     spec = SweepSpec(name, root_seed, base, seeds, strategies, tuple(axes), reference, curve_points, text)
     return SweepSpec(**{**spec.__dict__, "runs": tuple(_expand(spec))})
@@ -583,12 +594,11 @@ def _execute_items(items: Sequence[tuple[str, str]], curve_points: int, nc_dir: 
 
 # -- the driver ---------------------------------------------------------------------------------
 def _group_runs(runs: Sequence[RunSpec]) -> list[list[RunSpec]]:
-    from .simulation import _WORLD_KEYS
+    from .simulation import world_key
 
     groups: dict[str, list[RunSpec]] = {}
     for r in runs:
-        key = json.dumps({k: _plain(r.scenario.get(k)) if k in ("seed", "strategy") else
-                          getattr(r.scenario, k).to_dict() for k in _WORLD_KEYS}, sort_keys=True)
+        key = json.dumps(_plain(world_key(r.scenario)), sort_keys=True)
         groups.setdefault(key, []).append(r)
     return list(groups.values())
 
@@ -1053,10 +1063,13 @@ def summarize(out: str | os.PathLike[str], *, plots: bool = True) -> Summary:
     stats = pd.DataFrame(rows)
 
     paired_rows = []
-    if reference in order:
-        pair_on = ["seed", *axis_keys]
-        ref = df[df["strategy"] == reference].set_index(pair_on)
-        for key, g in df[df["strategy"] != reference].groupby(group_cols, observed=True, sort=True):
+    ref_col, ref_val = reference.split("=", 1) if "=" in reference else ("strategy", reference)
+    if ref_col in df.columns and (df[ref_col].astype(str) == ref_val).any():
+        # Pairs: the same seed and the same values of everything else that was swept.
+        pair_on = ["seed", *(c for c in group_cols if c != ref_col)]
+        is_ref = (df[ref_col].astype(str) == ref_val).to_numpy()
+        ref = df[is_ref].set_index(pair_on)
+        for key, g in df[~is_ref].groupby(group_cols, observed=True, sort=True):
             key = key if isinstance(key, tuple) else (key,)
             gi = g.set_index(pair_on)
             common = gi.index.intersection(ref.index)

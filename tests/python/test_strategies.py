@@ -218,7 +218,8 @@ def test_restricted_destination_search_is_exact():
         s = CommunicationAware()
         s.wait_distance, s.Pbar, s.varsigma = 2.5, 0.05, float(rng.uniform(0.01, 0.3))
         s._x, s._y = x, y
-        s._lam = rng.uniform(0, 1, grid.shape) ** rng.uniform(0.5, 8)
+        lam = rng.uniform(0, 1, grid.shape) ** rng.uniform(0.5, 8)
+        s._lam = [lam]
         P = np.where(rng.uniform(size=grid.shape) < rng.uniform(0.001, 1), 1.0, 0.01)
         mask = rng.uniform(size=grid.shape) < 0.3
         s._excluded = {0: mask}
@@ -229,7 +230,7 @@ def test_restricted_destination_search_is_exact():
         ok = (P > 0.05) & (d >= md) & ~mask
         want = None
         if ok.any():
-            score = np.where(ok, s._lam * np.exp(-s.varsigma * d), -np.inf)
+            score = np.where(ok, lam * np.exp(-s.varsigma * d), -np.inf)
             i, j = divmod(int(np.argmax(score)), grid.shape[1])
             want = (x[i], y[j])
         assert s._best_cell(ctx, 0, xi, md) == want

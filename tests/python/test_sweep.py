@@ -341,6 +341,31 @@ def test_summary_statistics(reference):
     assert sum(1 for ln in lines if ln.split() and ln.split()[0] in STRATEGIES) == len(STRATEGIES) * len(PBARS)
 
 
+def test_paired_against_an_axis_value(reference, tmp_path):
+    """reference = "<axis>=<value>": each run minus the run with that axis value and the
+    same seed, strategy and other axes."""
+    import shutil
+
+    from commfield.sweep import summarize
+
+    src, rows, _ = reference
+    out = tmp_path / "copy"
+    shutil.copytree(src, out)
+    meta = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
+    meta["reference"] = "controller.Pbar=0.05"
+    (out / "sweep.json").write_text(json.dumps(meta), encoding="utf-8")
+    s = summarize(out, plots=False)
+    ref = {(r["seed"], r["strategy"]): r["explored_share_C"] for r in rows if r["controller.Pbar"] == 0.05}
+    d = [r["explored_share_C"] - ref[(r["seed"], r["strategy"])] for r in rows
+         if r["strategy"] == "oblivious" and r["controller.Pbar"] == 0.1]
+    pr = s.paired
+    assert set(pr["controller.Pbar"]) == {0.1}
+    row = pr[(pr["strategy"] == "oblivious") & (pr["metric"] == "explored_share_C")]
+    assert row["n"].iloc[0] == N_SEEDS
+    assert row["mean"].iloc[0] == pytest.approx(np.mean(d), rel=1e-12, abs=1e-15)
+    assert "against `controller.Pbar=0.05`" in s.markdown
+
+
 def test_sweep_summary_cli(reference, capsys):
     from commfield.cli_sweep import main
 
@@ -373,6 +398,9 @@ BAD = [
     ("[base]\nbogus = 1\n" + GOOD_AXES, "unknown scenario key 'bogus'"),
     ('[set]\n"sensing.dmax" = -1.0\n' + GOOD_AXES, "scenario key 'sensing.dmax' = -1.0"),
     ('reference = "oracle"\n' + GOOD_AXES, "sweep key 'reference'"),
+    ('reference = "run.dt=0.1"\n' + GOOD_AXES, "one value of a swept axis"),
+    ('reference = "learning.channel_learning=initial"\n' + GOOD_AXES
+     + '"learning.channel_learning" = ["online"]\n', "one value of a swept axis"),
     ("[axes\n", "does not parse"),
 ]
 
