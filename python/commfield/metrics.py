@@ -113,6 +113,7 @@ _LABELS = {
     "Pi_T": ("Pi(T) = integral of P over W", "m^2"),
     "mean_P_T": ("Pi(T) / |W|", ""),
     "mean_P_connected_T": ("mean P over C at T", ""),
+    "lambda_agreement": ("lambda-bar >= 0.5 agrees with C at T", ""),
 }
 
 
