@@ -193,3 +193,13 @@ def test_every_parameter_is_documented_once():
         assert f"| `{key}` |" in table
     # Defaults in the table are the paper's values as TOML.
     assert "| `channel.K_PL` | `60.0` | dB |" in table
+
+
+def test_committed_reference_is_current():
+    """docs/scenario-reference.md is what `commfield scenario docs` prints now."""
+    from pathlib import Path
+
+    ref = Path(__file__).resolve().parents[2] / "docs" / "scenario-reference.md"
+    if not ref.is_file():
+        pytest.skip("not run from a source checkout")
+    assert ref.read_text(encoding="utf-8") == docs_table(), "regenerate: commfield scenario docs > docs/scenario-reference.md"
