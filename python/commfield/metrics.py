@@ -26,8 +26,8 @@ def mode_switches(mode: np.ndarray) -> np.ndarray:
 
 
 def _planner_maps(ds: Any, n: int) -> list[Any]:
-    if "lambda_bar_robot" in ds:
-        maps = np.asarray(ds["lambda_bar_robot"].transpose("robot", "x", "y").values)
+    if "lambda_bar_learned" in ds:
+        maps = np.asarray(ds["lambda_bar_learned"].transpose("robot", "x", "y").values)
         return [maps[k] for k in range(n)]
     return [np.asarray(ds["lambda_bar"].transpose("x", "y").values)] * n
 
@@ -52,8 +52,8 @@ def compute(ds: Any) -> dict[str, Any]:
     - ``Pi_T``: Pi(T) = integral of P over W at T (field units^2 m^2);
     - ``mean_P_T`` (Pi(T)/|W|) and ``mean_P_connected_T`` (mean of P over C) at T;
     - ``T`` (s), ``C_share`` (|C| / |W|);
-    - ``lambda_agreement``: per robot, the share of cells where the lambda-bar it planned
-      on at T (its last online update, else the initial map) predicts the true
+    - ``lambda_agreement``: per robot, the share of cells where its channel model's
+      lambda-bar at T (its last online update, else the initial map) predicts the true
       connectivity (lambda-bar >= 0.5 iff in C).
     """
     conn = np.asarray(ds["connected"].transpose("time", "robot").values).astype(bool)

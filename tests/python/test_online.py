@@ -127,7 +127,7 @@ def test_sample_count_schedule():
 def test_same_seed_same_run_bit_for_bit(online_run):
     again = cf.run(small(*ONLINE)).dataset
     ds = online_run.dataset
-    for name in ("position", "mode", "connected", "mean_P", "P", "lambda_bar_robot", "samples_robot",
+    for name in ("position", "mode", "connected", "mean_P", "P", "lambda_bar_learned", "samples_robot",
                  "update_samples", "update_params"):
         np.testing.assert_array_equal(again[name].values, ds[name].values, err_msg=name)
 
@@ -143,7 +143,7 @@ def test_online_learning_changes_the_aware_plan_only(online_run):
     aware_init = cf.run(small()).dataset
     assert not np.array_equal(aware_init.position.values, online_run.dataset.position.values)
     # The maps the aware robots planned on at T are their last updates, not the initial map.
-    lam = online_run.dataset.lambda_bar_robot.values
+    lam = online_run.dataset.lambda_bar_learned.values
     assert not np.array_equal(lam[0], online_run.dataset.lambda_bar.values)
 
 
@@ -191,10 +191,39 @@ def test_bad_online_keys(overrides, message):
 def test_initial_learning_records_its_mode():
     ds = cf.run(small()).dataset
     assert ds.attrs["channel_learning"] == "initial"
-    assert "lambda_bar_robot" not in ds and "online_updates" not in ds.attrs
+    assert "lambda_bar_learned" not in ds and "online_updates" not in ds.attrs
 
 
 def test_no_warnings_escape_the_worker_thread():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         cf.run(small(*ONLINE, "learning.online_refit=true"))
+
+
+def test_aware_robots_plan_on_their_own_updates():
+    """After an update the kernel's controller map of that robot (and only that robot) is
+    the update's lambda-bar."""
+    from commfield.strategies import CommunicationAware
+
+    class Watching(CommunicationAware):
+        def setup(self, ctx):
+            self.mission, self.seen = ctx.mission, []
+            return super().setup(ctx)
+
+        def on_channel_update(self, ctx, robot, lambda_bar, grad):
+            out = super().on_channel_update(ctx, robot, lambda_bar, grad)
+            self.seen.append((robot, lambda_bar.copy()))
+            return out
+
+    s = Watching()
+    ds = cf.run(small(*ONLINE), strategy=s).dataset
+    assert [k for k, _ in s.seen] == ds.update_robot.values.tolist()
+    grid = cf.Grid((40.0, 40.0), 1.0)
+    centres = grid.centers().reshape(-1, 2)
+    for k in range(2):
+        last = [lam for r, lam in s.seen if r == k][-1]
+        lam_k, _ = s.mission.lambda_at(centres, robot=k)
+        np.testing.assert_allclose(lam_k, last.reshape(-1), rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(ds.lambda_bar_learned.values[k], last)
+    other = [lam for r, lam in s.seen if r == 1][-1]
+    assert not np.array_equal(s.mission.lambda_at(centres, robot=0)[0], other.reshape(-1))
