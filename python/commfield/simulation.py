@@ -13,7 +13,10 @@
 5. the kernel ``commfield._core.Mission`` (child ``"mission"`` seeds its noise and links),
 
 then drives it: ``advance`` until the kernel raises events, hand them to the strategy,
-apply its decisions with ``set_robot``, repeat until ``"end"``. Only that loop is timed
+apply its decisions with ``set_robot``, repeat until ``"end"``. With
+``learning.channel_learning = "online"`` an :class:`~commfield.online.OnlineLearner`
+also updates each robot's channel model from its measurements on the scenario's
+schedule. Only that loop is timed
 (``loop_seconds``). Every per-cell computation happens in the core or in whole-array
 NumPy operations.
 """
