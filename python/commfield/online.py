@@ -32,8 +32,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .model import PARAM_NAMES, ChannelModel
 from .channel import ChannelParams
+from .model import PARAM_NAMES, ChannelModel
 
 if TYPE_CHECKING:
     from .simulation import World
