@@ -227,6 +227,37 @@ def plot_lambda(ds: Any, path: str | PathLike[str]) -> Path:
     return _save(fig, Path(path))
 
 
+def plot_lambda_learned(ds: Any, path: str | PathLike[str]) -> Path:
+    """Online learning: each robot's last lambda-bar, the cells it had measured or received
+    (green dots) and where its lambda-bar >= 0.5 disagrees with the true connectivity."""
+    ds = _as_dataset(ds)
+    _require(ds, ["lambda_bar", "lambda_bar_learned", "samples_robot", "snr_db"])
+    x, y = ds["x"].values, ds["y"].values
+    ext = _extent(x, y)
+    lam = np.asarray(ds["lambda_bar_learned"].transpose("robot", "x", "y").values)
+    known = np.asarray(ds["samples_robot"].transpose("robot", "x", "y").values).astype(bool)
+    C = _map_xy(ds, "snr_db") >= _threshold(ds)
+    maps = [("initial model", _map_xy(ds, "lambda_bar"), None)]
+    maps += [(f"robot {k + 1} at T", lam[k], known[k]) for k in range(lam.shape[0])]
+    fig = _figure((4.6 * len(maps), 4.4))
+    axes = fig.subplots(1, len(maps), squeeze=False)[0]
+    xx, yy = np.meshgrid(x, y, indexing="ij")
+    for ax, (title, m, cells) in zip(axes, maps):
+        im = ax.imshow(m.T, origin="lower", extent=ext, cmap="magma", vmin=0.0, vmax=1.0,
+                       interpolation="nearest")
+        ax.contour(x, y, ((m >= 0.5) != C).T.astype(float), levels=[0.5], colors="tab:cyan",
+                   linewidths=0.6)
+        if cells is not None:
+            ax.scatter(xx[cells], yy[cells], s=0.6, c="tab:green", linewidths=0, label="samples")
+        agree = float(np.mean((m >= 0.5) == C))
+        _mark_base(ax, _base(ds))
+        _workspace_axes(ax, ext)
+        n = "" if cells is None else f", {int(cells.sum())} samples"
+        ax.set_title(f"{title}{n}\nagrees with C on {100 * agree:.1f} % (cyan: errors)", fontsize=9)
+    fig.colorbar(im, ax=list(axes), label="lambda-bar", shrink=0.8)
+    return _save(fig, Path(path))
+
+
 def _mode_segments(pos: NDArray[np.float64], mode: NDArray[np.int64]) -> tuple[Any, list[str]]:
     """Segments between recorded positions, each coloured by the mode it was travelled in.
 
@@ -332,7 +363,8 @@ def plot_run(ds: Any, out_dir: str | PathLike[str]) -> list[Path]:
     -------
     list of pathlib.Path
         ``field.png`` (Fig. 3), ``connectivity.png`` (Fig. 1 right), ``lambda_bar.png``,
-        ``trajectories.png`` (Fig. 4) and ``mean_P.png`` (Fig. 5).
+        ``trajectories.png`` (Fig. 4), ``mean_P.png`` (Fig. 5) and, for a run with online
+        learning, ``lambda_learned.png`` (:func:`plot_lambda_learned`).
     """
     ds = _as_dataset(ds)
     _require(ds, [*_RUN_MAPS, "position", "mode", "mean_P"])
@@ -343,6 +375,7 @@ def plot_run(ds: Any, out_dir: str | PathLike[str]) -> list[Path]:
         plot_lambda(ds, out / "lambda_bar.png"),
         plot_trajectories(ds, out / "trajectories.png"),
         plot_mean_P(ds, out / "mean_P.png"),
+        *([plot_lambda_learned(ds, out / "lambda_learned.png")] if "lambda_bar_learned" in ds else []),
     ]
 
 

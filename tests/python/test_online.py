@@ -227,3 +227,18 @@ def test_aware_robots_plan_on_their_own_updates():
         np.testing.assert_array_equal(ds.lambda_bar_learned.values[k], last)
     other = [lam for r, lam in s.seen if r == 1][-1]
     assert not np.array_equal(s.mission.lambda_at(centres, robot=0)[0], other.reshape(-1))
+
+
+def test_online_run_figures(online_run, tmp_path):
+    from commfield import plotting
+
+    paths = plotting.plot_run(online_run.dataset, tmp_path)
+    assert [p.name for p in paths][-1] == "lambda_learned.png"
+    first = paths[-1].read_bytes()
+    assert first[:8] == b"\x89PNG\r\n\x1a\n"
+    changed = online_run.dataset.copy(deep=True)
+    changed["lambda_bar_learned"][0] = 1.0 - changed["lambda_bar_learned"][0]
+    again = plotting.plot_lambda_learned(changed, tmp_path / "changed.png")
+    assert again.read_bytes() != first
+    initial = plotting.plot_run(cf.run(small()).dataset, tmp_path / "initial")
+    assert "lambda_learned.png" not in [p.name for p in initial]
