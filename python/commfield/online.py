@@ -11,7 +11,11 @@ learner here turns them into the robot's own channel model on the scenario's sch
   the true SNR is one value per cell, so nothing is lost and no two samples coincide)
   are conditioned on with the local k-nearest-sample kriging, with the initial
   parameters, or with parameters refitted (``online_refit``);
-- lambda-bar and its gradient are predicted on the whole grid *in a background thread*
+- lambda-bar and its gradient are predicted *in a background thread* — on the whole grid
+  at a robot's first update or after a refit, afterwards only at the cells whose k nearest
+  samples the new samples can change (a new sample no farther than the cell's k-th
+  nearest, or a tie there); every other cell keeps its value, which is exactly what the
+  whole-grid prediction gives it (the local predictor depends on the neighbour set only) —
   while the mission goes on, and handed to the strategy ``online_latency`` seconds after
   the update began (``Strategy.on_channel_update``; the communication-aware strategies
   give it to the kernel for that robot's controller and destination search).
@@ -54,6 +58,7 @@ class Update:
     params: tuple[float, ...] = ()
     seconds: float = float("nan")  # wall time of the computation
     bounds_binding: str = ""
+    cells: int = 0  # cells whose prediction was computed (the rest kept their value)
 
 
 @dataclass
@@ -63,6 +68,19 @@ class _Result:
     params: ChannelParams
     seconds: float
     bounds_binding: str
+    cells: int
+
+
+@dataclass
+class _Maps:
+    """A robot's last update, kept by the worker thread for the next one."""
+
+    n: int  # samples it conditioned on (the first n of the robot's list)
+    params: ChannelParams
+    lam: NDArray[np.float64]  # (n_cells,)
+    grad: NDArray[np.float64]  # (n_cells, 2)
+    rk: NDArray[np.float64]  # (n_cells,) distance to the k-th nearest sample
+    tie: NDArray[np.bool_]  # (n_cells,) the (k+1)-th is as near: the set is not unique
 
 
 @dataclass
@@ -106,6 +124,7 @@ class OnlineLearner:
         self._params0 = world.model.params_
         self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="commfield-online")
         self._pending: dict[int, tuple[Update, Future[_Result]]] = {}
+        self._maps: list[_Maps | None] = [None] * self.n_robots  # the worker's only
         self.updates: list[Update] = []
         self.skipped = 0
         self.wait_seconds = 0.0
@@ -177,7 +196,7 @@ class OnlineLearner:
             return
         X, y = self._robots[k].arrays()
         u = Update(k, reason, step, step + self.latency, int(X.shape[0]))
-        self._pending[k] = (u, self._executor.submit(self._compute, X, y))
+        self._pending[k] = (u, self._executor.submit(self._compute, X, y, k))
 
     def _apply(self, ctx: Context, strategy: Strategy, k: int) -> list[Decision]:
         u, fut = self._pending.pop(k)
@@ -187,25 +206,60 @@ class OnlineLearner:
         u.params = tuple(float(getattr(res.params, n)) for n in PARAM_NAMES)
         u.seconds = res.seconds
         u.bounds_binding = res.bounds_binding
+        u.cells = res.cells
         self.updates.append(u)
         self.final_maps[k] = res.lam
         hook = getattr(strategy, "on_channel_update", None)
         out = hook(ctx, k, res.lam, res.grad) if hook is not None else None
         return list(out or [])
 
-    def _compute(self, X: NDArray[np.float64], y: NDArray[np.float64]) -> _Result:
-        """The worker thread's job: the robot's model and its lambda-bar maps. The compiled
-        parts release the GIL, so the mission loop runs meanwhile."""
+    def _compute(self, X: NDArray[np.float64], y: NDArray[np.float64], robot: int | None = None) -> _Result:
+        """The worker thread's job: the robot's model and its lambda-bar maps (see the module
+        docstring). The compiled parts release the GIL, so the mission loop runs meanwhile.
+        ``robot=None``: the whole grid, nothing kept."""
         t0 = _time.perf_counter()
         w = self.world
         ch = w.scenario.channel
         params, binding = self._params0, ""
         if self.refit:
-            model = ChannelModel(ch.base, ch.base_height, w.scenario.learning.method, solver="local")  # type: ignore[arg-type]
-            p, rep, _ = model._fit_subsampled(X, y, "local")
+            fitter = ChannelModel(ch.base, ch.base_height, w.scenario.learning.method, solver="local")  # type: ignore[arg-type]
+            p, rep, _ = fitter._fit_subsampled(X, y, "local")
             params = ChannelParams._from_core(p)
             binding = ",".join(rep["bounds_binding"])
         model = ChannelModel.from_params(params, X, y, ch.base, ch.base_height, solver="local", k_neighbors=self.k)
-        lam, grad = model.connectivity_grid(w.grid, self.threshold, return_grad=True)
-        lam = np.ascontiguousarray(np.clip(lam, 0.0, 1.0))
-        return _Result(lam, np.ascontiguousarray(grad), params, _time.perf_counter() - t0, binding)
+        prev = None if robot is None else self._maps[robot]
+        Q = self._centres
+        if prev is None or prev.params != params:
+            lam, grad = model.connectivity(Q, self.threshold, return_grad=True)
+            lam, grad = np.clip(lam, 0.0, 1.0), np.asarray(grad, dtype=np.float64)
+            rk, tie = self._kth_distance(X, Q)
+            cells = Q.shape[0]
+        else:
+            from scipy.spatial import cKDTree
+
+            lam, grad, rk, tie = prev.lam.copy(), prev.grad.copy(), prev.rk.copy(), prev.tie.copy()
+            d_new = cKDTree(X[prev.n:]).query(Q, k=1, workers=-1)[0] if X.shape[0] > prev.n else np.full(Q.shape[0], np.inf)
+            hit = np.flatnonzero((d_new <= rk * (1.0 + 1e-9)) | tie)
+            if hit.size:
+                lh, gh = model.connectivity(Q[hit], self.threshold, return_grad=True)
+                lam[hit] = np.clip(lh, 0.0, 1.0)
+                grad[hit] = gh
+                rk[hit], tie[hit] = self._kth_distance(X, Q[hit])
+            cells = int(hit.size)
+        if robot is not None:
+            self._maps[robot] = _Maps(X.shape[0], params, lam, grad, rk, tie)
+        shape = w.grid.shape
+        return _Result(lam.reshape(shape).copy(), grad.reshape(shape + (2,)).copy(), params,
+                       _time.perf_counter() - t0, binding, cells)
+
+    def _kth_distance(self, X: NDArray[np.float64], Q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Distance from each query to its k-th nearest sample, and whether the (k+1)-th is
+        as near (then "the k nearest" is not one set). With k >= M every sample is a
+        neighbour: any new sample changes the prediction (infinite distance)."""
+        from scipy.spatial import cKDTree
+
+        k = self.k
+        if X.shape[0] <= k:
+            return np.full(Q.shape[0], np.inf), np.zeros(Q.shape[0], dtype=bool)
+        d = cKDTree(X).query(Q, k=[k, k + 1], workers=-1)[0]
+        return d[:, 0], d[:, 1] <= d[:, 0] * (1.0 + 1e-9)

@@ -343,6 +343,8 @@ def _online_record(sc: Scenario, world: World, learner: OnlineLearner | None) ->
         "update_params": (("update", "param"), np.array([x.params for x in ups], dtype=np.float64).reshape(len(ups), len(PARAM_NAMES)),
                           {"long_name": "channel parameters of the update (K_PL dB, n_PL, zeta2 dB^2, beta m, omega2 dB^2)"}),
         "update_seconds": (u, np.array([x.seconds for x in ups]), {"long_name": "wall time of the update's computation", "units": "s"}),
+        "update_cells": (u, np.array([x.cells for x in ups], dtype=np.int64),
+                         {"long_name": "cells predicted anew (the others' neighbour sets did not change)"}),
         "lambda_bar_learned": (("robot", "x", "y"), lam, {"long_name": "lambda-bar of each robot's last channel-model update (the initial map before one); strategies that learn plan on it"}),
         "samples_robot": (("robot", "x", "y"), learner.known_maps(), {"long_name": "cells whose SNR each robot knew at T"}),
     }

@@ -242,3 +242,34 @@ def test_online_run_figures(online_run, tmp_path):
     assert again.read_bytes() != first
     initial = plotting.plot_run(cf.run(small()).dataset, tmp_path / "initial")
     assert "lambda_learned.png" not in [p.name for p in initial]
+
+
+def test_partial_updates_equal_whole_grid_predictions():
+    """An update predicts anew only the cells whose k nearest samples can have changed; the
+    maps equal whole-grid predictions of the same samples, bit for bit, at every update."""
+    sc = small(*ONLINE, "learning.online_neighbors=16")
+    world = build_world(sc)
+    grid = world.grid
+    rng = np.random.default_rng(5)
+    # A robot-like sample list: the initial samples, then cells along a random walk.
+    walk = np.cumsum(rng.integers(-1, 2, size=(400, 2)), axis=0) + 20
+    walk = np.clip(walk, 0, 39)
+    flat = np.unique(walk[:, 0] * grid.shape[1] + walk[:, 1], return_index=True)[1]
+    cells = walk[np.sort(flat)]
+    X0, y0 = world.samples, world.sample_snr_db
+    Xw = grid.centers()[cells[:, 0], cells[:, 1]]
+    yw = world.truth.snr_db[cells[:, 0], cells[:, 1]]
+    learner = OnlineLearner(world, mission=None)
+    try:
+        partial = []
+        for n in (0, 5, 40, 41, 120, len(Xw)):
+            X, y = np.concatenate([X0, Xw[:n]]), np.concatenate([y0, yw[:n]])
+            inc = learner._compute(X, y, robot=0)
+            full = learner._compute(X, y, robot=None)
+            np.testing.assert_array_equal(inc.lam, full.lam)
+            np.testing.assert_array_equal(inc.grad, full.grad)
+            partial.append(inc.cells)
+    finally:
+        learner.close()
+    assert partial[0] == grid.n_cells  # the first update: every cell
+    assert 0 < min(partial[1:]) and max(partial[1:]) < grid.n_cells
