@@ -1,5 +1,7 @@
 #include "commfield/learning.hpp"
 
+#include "box_max.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -14,36 +16,9 @@ namespace commfield {
 
 namespace {
 
-constexpr const char* kCovNames[3] = {"zeta2", "beta", "omega2"};
+using detail::kCovNames;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr Eigen::Index kExploreSize = 400;  // samples used to explore the starting points
-
-struct Objective {
-  explicit Objective(const Likelihood* l) : lik(l) {}
-  const Likelihood* lik;
-  int evaluations = 0;
-  double best = -std::numeric_limits<double>::infinity();
-  std::vector<double> best_x;
-};
-
-double nlopt_objective(unsigned n, const double* x, double* grad, void* data) {
-  auto* obj = static_cast<Objective*>(data);
-  ++obj->evaluations;
-  const Eigen::Vector3d th(x[0], x[1], x[2]);
-  Eigen::Vector3d g = Eigen::Vector3d::Zero();
-  double ll = obj->lik->profiled(th, grad ? &g : nullptr);
-  if (!std::isfinite(ll)) {
-    ll = -1e300;  // not positive definite: a wall, not a NaN
-    g.setZero();
-  }
-  if (grad)
-    for (unsigned k = 0; k < n; ++k) grad[k] = g(k);
-  if (ll > obj->best) {
-    obj->best = ll;
-    obj->best_x.assign(x, x + n);
-  }
-  return ll;
-}
 
 double residual_variance(const Likelihood& lik) {
   Vector res;
@@ -54,22 +29,6 @@ double residual_variance(const Likelihood& lik) {
         "the samples have no variation about the path-loss trend: nothing to learn about "
         "shadowing");
   return s2;
-}
-
-void resolve_bounds(const CovarianceBounds& b, double s2, double diameter, Eigen::Vector3d& lo,
-                    Eigen::Vector3d& hi) {
-  const Eigen::Vector3d dlo(1e-4 * s2, 1e-3 * diameter, 1e-6 * s2);
-  const Eigen::Vector3d dhi(1e3 * s2, 1e2 * diameter, 10.0 * s2);
-  for (int k = 0; k < 3; ++k) {
-    lo(k) = std::isfinite(b.lower(k)) && b.lower(k) > 0 ? b.lower(k) : dlo(k);
-    hi(k) = std::isfinite(b.upper(k)) && b.upper(k) > 0 ? b.upper(k) : dhi(k);
-    if (!(lo(k) < hi(k))) {
-      std::ostringstream m;
-      m << "bounds for " << kCovNames[k] << " must satisfy lower < upper, got [" << lo(k)
-        << ", " << hi(k) << "]";
-      throw std::invalid_argument(m.str());
-    }
-  }
 }
 
 // Projected gradient: components that push out through an active bound do not count.
@@ -84,45 +43,21 @@ double projected_gradient_norm(const Eigen::Vector3d& g, const Eigen::Vector3d& 
   return n;
 }
 
-struct LocalResult {
-  Eigen::Vector3d theta;
-  double ll;
-  nlopt::result code;
-  bool failed;
-};
-
-LocalResult local_opt(Objective& obj, nlopt::algorithm alg, const Eigen::Vector3d& start,
-                      const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, int maxeval,
-                      double xtol) {
-  nlopt::opt opt(alg, 3);  // RAII: the handle is freed with `opt`
-  opt.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + 3));
-  opt.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + 3));
-  opt.set_max_objective(nlopt_objective, &obj);
-  opt.set_xtol_rel(xtol);
-  opt.set_ftol_abs(1e-10);
-  opt.set_maxeval(maxeval);
-  if (alg == nlopt::LD_LBFGS) opt.set_vector_storage(10);
-  if (alg == nlopt::LN_BOBYQA) opt.set_initial_step(0.5);
-  std::vector<double> x(start.data(), start.data() + 3);
-  double f = -std::numeric_limits<double>::infinity();
-  LocalResult r{start, f, nlopt::FAILURE, false};
-  obj.best = -std::numeric_limits<double>::infinity();
-  try {
-    r.code = opt.optimize(x, f);
-  } catch (const nlopt::roundoff_limited&) {
-    r.code = nlopt::ROUNDOFF_LIMITED;  // usually at the optimum, to within rounding
-  } catch (const std::exception&) {
-    r.failed = true;
-  }
-  // The best point the optimiser evaluated (it may stop elsewhere after a failure).
-  if (!obj.best_x.empty() && obj.best > f) {
-    x = obj.best_x;
-    f = obj.best;
-  }
-  r.theta = Eigen::Vector3d(x[0], x[1], x[2]);
-  r.ll = f;
-  if (!std::isfinite(f) || f <= -1e300) r.failed = true;
-  return r;
+// One local run of L-BFGS (with the analytic gradient) or BOBYQA on lik's profiled
+// log-likelihood.
+detail::BoxMaximum local_opt(const Likelihood& lik, nlopt::algorithm alg,
+                             const Eigen::Vector3d& start, const Eigen::Vector3d& lo,
+                             const Eigen::Vector3d& hi, int maxeval, double xtol) {
+  detail::BoxSettings s;
+  s.max_evaluations = maxeval;
+  s.xtol_rel = xtol;
+  s.ftol_abs = 1e-10;
+  if (alg == nlopt::LD_LBFGS) s.vector_storage = 10;
+  if (alg == nlopt::LN_BOBYQA) s.initial_step.assign(3, 0.5);
+  const detail::LogLikelihood f = [&lik](const Eigen::Vector3d& th, Eigen::Vector3d* g) {
+    return lik.profiled(th, g);
+  };
+  return detail::maximise(f, alg, start, lo, hi, s);
 }
 
 Eigen::Vector3d clip(const Eigen::Vector3d& v, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
@@ -175,7 +110,7 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   const double s2 = residual_variance(lik);
   const double diam = lik.diameter();
   Eigen::Vector3d lo, hi;
-  resolve_bounds(opt.bounds, s2, diam, lo, hi);
+  detail::resolve_bounds(opt.bounds, s2, diam, lo, hi);
   const Eigen::Vector3d llo = lo.array().log(), lhi = hi.array().log();
 
   // Starting points: the WLS estimate, then a spread over the box.
@@ -216,23 +151,25 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
       sub.reset();  // a degenerate subsample: explore on all the data
     }
   }
-  Objective explore(sub ? sub.get() : &lik);
-  LocalResult best{Eigen::Vector3d::Zero(), -std::numeric_limits<double>::infinity(),
-                   nlopt::FAILURE, true};
+  const Likelihood& explore = sub ? *sub : lik;
+  int evaluations = 0;
+  detail::BoxMaximum best{Eigen::Vector3d::Zero(), -std::numeric_limits<double>::infinity(),
+                          nlopt::FAILURE, false, true, 0};
   for (const auto& s : starts) {
-    LocalResult r = local_opt(explore, nlopt::LD_LBFGS, clip(s, llo, lhi), llo, lhi,
-                              std::min(30, opt.max_evaluations), 1e-4);
+    detail::BoxMaximum r = local_opt(explore, nlopt::LD_LBFGS, clip(s, llo, lhi), llo, lhi,
+                                     std::min(30, opt.max_evaluations), 1e-4);
+    evaluations += r.evaluations;
     if (!r.failed && r.ll > best.ll) best = r;
   }
-  Objective obj(&lik);
   if (sub && !best.failed) best.ll = lik.profiled(best.theta);
   std::string message;
   std::string optimizer = "LD_LBFGS";
   if (best.failed) {
     message += " gradient-based starts failed;";
   } else {
-    LocalResult r = local_opt(obj, nlopt::LD_LBFGS, best.theta, llo, lhi, opt.max_evaluations,
-                              opt.xtol_rel);
+    detail::BoxMaximum r = local_opt(lik, nlopt::LD_LBFGS, best.theta, llo, lhi,
+                                     opt.max_evaluations, opt.xtol_rel);
+    evaluations += r.evaluations;
     if (!r.failed && r.ll >= best.ll) best = r;
   }
   Eigen::Vector3d g;
@@ -240,8 +177,9 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   if (best.failed || projected_gradient_norm(g, best.theta, llo, lhi) > 1e-3) {
     // Derivative-free fallback from the best point so far.
     const Eigen::Vector3d from = best.failed ? clip(starts[0], llo, lhi) : best.theta;
-    LocalResult r = local_opt(obj, nlopt::LN_BOBYQA, from, llo, lhi, opt.max_evaluations,
-                              opt.xtol_rel);
+    detail::BoxMaximum r = local_opt(lik, nlopt::LN_BOBYQA, from, llo, lhi,
+                                     opt.max_evaluations, opt.xtol_rel);
+    evaluations += r.evaluations;
     if (!r.failed && (best.failed || r.ll > best.ll)) {
       best = r;
       optimizer = "LN_BOBYQA";
@@ -261,7 +199,7 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   FitReport& rep = out.report;
   rep.method = "mle";
   rep.log_likelihood = ll;
-  rep.n_evaluations = obj.evaluations + explore.evaluations;
+  rep.n_evaluations = evaluations;
   const double pg = projected_gradient_norm(g, best.theta, llo, lhi);
   rep.converged = pg <= 1e-3;
   std::vector<bool> fixed(5, false);

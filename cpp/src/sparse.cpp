@@ -12,6 +12,7 @@
 
 #include <Eigen/Dense>
 
+#include "box_max.hpp"
 #include "cholmod_raii.hpp"
 #include "kdtree.hpp"
 
@@ -20,7 +21,7 @@ namespace commfield {
 namespace {
 constexpr double kLog2Pi = 1.8378770664093453;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr const char* kCovNames[3] = {"zeta2", "beta", "omega2"};
+using detail::kCovNames;
 }  // namespace
 
 double wendland_taper(double h, double theta) {
@@ -275,42 +276,6 @@ double SparseLikelihood::full(const ChannelParams& p) const {
 
 namespace {
 
-struct SparseObjective {
-  const SparseLikelihood* lik;
-  int evaluations = 0;
-  double best = -std::numeric_limits<double>::infinity();
-  Eigen::Vector3d best_x = Eigen::Vector3d::Zero();
-};
-
-double sparse_objective(unsigned, const double* x, double*, void* data) {
-  auto* obj = static_cast<SparseObjective*>(data);
-  ++obj->evaluations;
-  const Eigen::Vector3d th(x[0], x[1], x[2]);
-  double ll = obj->lik->profiled(th);
-  if (!std::isfinite(ll)) ll = -1e300;  // not positive definite: a wall, not a NaN
-  if (ll > obj->best) {
-    obj->best = ll;
-    obj->best_x = th;
-  }
-  return ll;
-}
-
-void resolve_box(const CovarianceBounds& b, double s2, double diameter, Eigen::Vector3d& lo,
-                 Eigen::Vector3d& hi) {
-  // The same defaults as fit_mle (learning.hpp).
-  const Eigen::Vector3d dlo(1e-4 * s2, 1e-3 * diameter, 1e-6 * s2);
-  const Eigen::Vector3d dhi(1e3 * s2, 1e2 * diameter, 10.0 * s2);
-  for (int k = 0; k < 3; ++k) {
-    lo(k) = std::isfinite(b.lower(k)) && b.lower(k) > 0 ? b.lower(k) : dlo(k);
-    hi(k) = std::isfinite(b.upper(k)) && b.upper(k) > 0 ? b.upper(k) : dhi(k);
-    if (!(lo(k) < hi(k))) {
-      std::ostringstream msg;
-      msg << "bounds for " << kCovNames[k] << " must satisfy lower < upper, got [" << lo(k)
-          << ", " << hi(k) << "]";
-      throw std::invalid_argument(msg.str());
-    }
-  }
-}
 
 }  // namespace
 
@@ -343,7 +308,7 @@ SparseFitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base,
         "the samples have no variation about the path-loss trend: nothing to learn about "
         "shadowing");
   Eigen::Vector3d lo, hi;
-  resolve_box(opt.bounds, s2, extent, lo, hi);
+  detail::resolve_bounds(opt.bounds, s2, extent, lo, hi);
   const Eigen::Vector3d llo = lo.array().log(), lhi = hi.array().log();
 
   // Start: the dense MLE on an evenly strided subsample, in the same box.
@@ -379,36 +344,23 @@ SparseFitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base,
                            : std::min(10.0 * beta0, suggest_taper_range(X, opt.taper_neighbours));
   const SparseLikelihood lik(X, y, base, theta);
 
-  SparseObjective obj{&lik};
-  nlopt::opt nl(nlopt::LN_BOBYQA, 3);  // RAII: the handle is freed with `nl`
-  nl.set_lower_bounds(std::vector<double>(llo.data(), llo.data() + 3));
-  nl.set_upper_bounds(std::vector<double>(lhi.data(), lhi.data() + 3));
-  nl.set_max_objective(sparse_objective, &obj);
-  nl.set_xtol_rel(opt.xtol_rel);
-  nl.set_xtol_abs(opt.xtol_rel);  // log-parameters near 0 need an absolute tolerance too
-  nl.set_maxeval(opt.max_evaluations);
+  detail::BoxSettings settings;
+  settings.max_evaluations = opt.max_evaluations;
+  settings.xtol_rel = opt.xtol_rel;
+  settings.xtol_abs = opt.xtol_rel;  // log-parameters near 0 need an absolute tolerance too
   // A first step of 0.3 in each log-parameter, inside the box.
-  std::vector<double> step(3);
-  for (int k = 0; k < 3; ++k) step[k] = std::min(0.3, 0.49 * (lhi(k) - llo(k)));
-  nl.set_initial_step(step);
-  std::vector<double> x(start.data(), start.data() + 3);
-  double f = -std::numeric_limits<double>::infinity();
-  nlopt::result code = nlopt::FAILURE;
-  bool failed = false;
-  try {
-    code = nl.optimize(x, f);
-  } catch (const nlopt::roundoff_limited&) {
-    code = nlopt::ROUNDOFF_LIMITED;
-  } catch (const std::bad_alloc&) {
-    throw;
-  } catch (const std::exception&) {
-    failed = true;
-  }
-  if (!(obj.best > -1e300))
+  settings.initial_step.resize(3);
+  for (int k = 0; k < 3; ++k) settings.initial_step[static_cast<std::size_t>(k)] = std::min(0.3, 0.49 * (lhi(k) - llo(k)));
+  const detail::LogLikelihood f = [&lik](const Eigen::Vector3d& th, Eigen::Vector3d*) {
+    return lik.profiled(th);
+  };
+  const detail::BoxMaximum r = detail::maximise(f, nlopt::LN_BOBYQA, start, llo, lhi, settings);
+  if (!(r.ll > -1e300))
     throw std::domain_error(
         "tapered maximum likelihood failed: the covariance was never positive definite; "
         "check for duplicate positions");
-  const Eigen::Vector3d best = obj.best_x;
+  const Eigen::Vector3d best = r.theta;
+  const nlopt::result code = r.code;
 
   Eigen::Vector2d trend;
   Eigen::Matrix2d tcov;
@@ -423,8 +375,8 @@ SparseFitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base,
   FitReport& rep = out.report;
   rep.method = "mle";
   rep.log_likelihood = ll;
-  rep.n_evaluations = obj.evaluations + explore_evaluations;
-  rep.converged = !failed && (code == nlopt::XTOL_REACHED || code == nlopt::FTOL_REACHED ||
+  rep.n_evaluations = r.evaluations + explore_evaluations;
+  rep.converged = !r.threw && (code == nlopt::XTOL_REACHED || code == nlopt::FTOL_REACHED ||
                               code == nlopt::SUCCESS || code == nlopt::ROUNDOFF_LIMITED);
   for (int k = 0; k < 3; ++k) {
     const double tol = 1e-6 * std::max(1.0, std::abs(llo(k)));
@@ -435,7 +387,7 @@ SparseFitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base,
   std::ostringstream head;
   head << "tapered likelihood (Wendland taper, range " << theta << " m, " << lik.nnz()
        << " stored covariance entries, factor " << lik.factor_nnz() << " entries); LN_BOBYQA, "
-       << obj.evaluations << " tapered evaluations, NLopt code " << static_cast<int>(code)
+       << r.evaluations << " tapered evaluations, NLopt code " << static_cast<int>(code)
        << "; " << msg.str()
        << " standard errors: the trend's from the GLS information, none for zeta2, beta, omega2";
   rep.message = head.str();

@@ -1,0 +1,94 @@
+#include "box_max.hpp"
+
+#include <cmath>
+#include <limits>
+#include <new>
+#include <sstream>
+#include <stdexcept>
+
+namespace commfield::detail {
+
+void resolve_bounds(const CovarianceBounds& b, double s2, double diameter, Eigen::Vector3d& lo,
+                    Eigen::Vector3d& hi) {
+  const Eigen::Vector3d dlo(1e-4 * s2, 1e-3 * diameter, 1e-6 * s2);
+  const Eigen::Vector3d dhi(1e3 * s2, 1e2 * diameter, 10.0 * s2);
+  for (int k = 0; k < 3; ++k) {
+    lo(k) = std::isfinite(b.lower(k)) && b.lower(k) > 0 ? b.lower(k) : dlo(k);
+    hi(k) = std::isfinite(b.upper(k)) && b.upper(k) > 0 ? b.upper(k) : dhi(k);
+    if (!(lo(k) < hi(k))) {
+      std::ostringstream m;
+      m << "bounds for " << kCovNames[k] << " must satisfy lower < upper, got [" << lo(k)
+        << ", " << hi(k) << "]";
+      throw std::invalid_argument(m.str());
+    }
+  }
+}
+
+namespace {
+
+struct Tracker {
+  const LogLikelihood* f;
+  int evaluations = 0;
+  double best = -std::numeric_limits<double>::infinity();
+  Eigen::Vector3d best_x = Eigen::Vector3d::Zero();
+};
+
+double objective(unsigned n, const double* x, double* grad, void* data) {
+  auto* t = static_cast<Tracker*>(data);
+  ++t->evaluations;
+  const Eigen::Vector3d th(x[0], x[1], x[2]);
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  double ll = (*t->f)(th, grad ? &g : nullptr);
+  if (!std::isfinite(ll)) {
+    ll = -1e300;  // not positive definite: a wall, not a NaN
+    g.setZero();
+  }
+  if (grad)
+    for (unsigned k = 0; k < n; ++k) grad[k] = g(static_cast<Eigen::Index>(k));
+  if (ll > t->best) {
+    t->best = ll;
+    t->best_x = th;
+  }
+  return ll;
+}
+
+}  // namespace
+
+BoxMaximum maximise(const LogLikelihood& f, nlopt::algorithm algorithm,
+                    const Eigen::Vector3d& start, const Eigen::Vector3d& lo,
+                    const Eigen::Vector3d& hi, const BoxSettings& s) {
+  Tracker t{&f};
+  nlopt::opt opt(algorithm, 3);  // RAII: the handle is freed with `opt`
+  opt.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + 3));
+  opt.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + 3));
+  opt.set_max_objective(objective, &t);
+  opt.set_xtol_rel(s.xtol_rel);
+  if (s.xtol_abs > 0) opt.set_xtol_abs(s.xtol_abs);
+  if (s.ftol_abs > 0) opt.set_ftol_abs(s.ftol_abs);
+  opt.set_maxeval(s.max_evaluations);
+  if (s.vector_storage > 0) opt.set_vector_storage(static_cast<unsigned>(s.vector_storage));
+  if (!s.initial_step.empty()) opt.set_initial_step(s.initial_step);
+  std::vector<double> x(start.data(), start.data() + 3);
+  double fx = -std::numeric_limits<double>::infinity();
+  BoxMaximum r{start, fx, nlopt::FAILURE, false, false, 0};
+  try {
+    r.code = opt.optimize(x, fx);
+  } catch (const nlopt::roundoff_limited&) {
+    r.code = nlopt::ROUNDOFF_LIMITED;  // usually at the optimum, to within rounding
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception&) {
+    r.threw = true;
+  }
+  r.theta = Eigen::Vector3d(x[0], x[1], x[2]);
+  r.ll = fx;
+  if (t.best > fx) {  // the best point evaluated (NLopt may stop elsewhere after a failure)
+    r.theta = t.best_x;
+    r.ll = t.best;
+  }
+  r.failed = r.threw || !std::isfinite(r.ll) || r.ll <= -1e300;
+  r.evaluations = t.evaluations;
+  return r;
+}
+
+}  // namespace commfield::detail
