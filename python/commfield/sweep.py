@@ -61,7 +61,9 @@ rest; killing the driver or a worker loses only the runs in progress. A row hold
 run's axis values, ``seed``, ``strategy``, every metric of :func:`commfield.metrics.compute`
 (flattened, see :func:`flatten_metrics`), timings (``wall_seconds``: the run and its
 metrics; ``world_seconds``: building the world it shares with ``world_group_size`` runs,
-see Execution; ``loop_seconds``: the kernel loop alone), the run's whole scenario (``scenario``,
+see Execution; ``loop_seconds``: the kernel loop alone; with online learning
+``online_updates``, ``online_compute_seconds`` and ``online_wait_seconds``, see
+:mod:`commfield.online`), the run's whole scenario (``scenario``,
 TOML) and its ``overrides`` (a JSON list of ``key=value`` strings over ``base.toml``), so
 either of ::
 
@@ -515,7 +517,11 @@ def _curve(ds: Any, points: int) -> dict[str, list[float]]:
 def run_record(run: Any, curve_points: int = 101) -> dict[str, Any]:
     """The metric, timing and curve columns of a finished run's row."""
     row = flatten_metrics(run.metrics())
-    row["loop_seconds"] = float(run.dataset.attrs.get("loop_seconds", math.nan))
+    a = run.dataset.attrs
+    row["loop_seconds"] = float(a.get("loop_seconds", math.nan))
+    row["online_updates"] = int(a.get("online_updates", 0))
+    row["online_compute_seconds"] = float(a.get("online_compute_seconds", math.nan))
+    row["online_wait_seconds"] = float(a.get("online_wait_seconds", math.nan))
     row.update(_curve(run.dataset, curve_points))
     return row
 

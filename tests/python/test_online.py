@@ -273,3 +273,13 @@ def test_partial_updates_equal_whole_grid_predictions():
         learner.close()
     assert partial[0] == grid.n_cells  # the first update: every cell
     assert 0 < min(partial[1:]) and max(partial[1:]) < grid.n_cells
+
+
+def test_sweep_row_records_the_updates(online_run):
+    from commfield.sweep import run_record
+
+    row = run_record(online_run)
+    assert row["online_updates"] == 10
+    assert row["online_compute_seconds"] > 0
+    assert 0 <= row["online_wait_seconds"] <= row["loop_seconds"]
+    assert 0.5 < row["lambda_agreement.mean"] <= 1.0

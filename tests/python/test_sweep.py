@@ -59,7 +59,8 @@ controller.Pbar = {json.dumps(PBARS)}
 """
 
 # Columns that differ between two executions of the same run.
-TIMING = {"wall_seconds", "world_seconds", "loop_seconds", "world_group_size"}
+TIMING = {"wall_seconds", "world_seconds", "loop_seconds", "world_group_size", "online_compute_seconds",
+          "online_wait_seconds"}
 
 
 @pytest.fixture(scope="module")
