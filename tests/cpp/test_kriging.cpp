@@ -12,9 +12,11 @@
 #include <string>
 
 #include "commfield/kriging.hpp"
+#include "channel_data.hpp"
 #include "near.hpp"
 
 using commfield::Base;
+using namespace commfield::testing;  // channel_data.hpp
 using commfield::ChannelParams;
 using commfield::Connectivity;
 using commfield::Kriging;
@@ -25,63 +27,6 @@ using commfield::PredictionGrad;
 using commfield::Vector;
 
 namespace {
-
-const Base kBase{10.0, 10.0, 0.5};
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
-Points uniform_points(Eigen::Index n, std::mt19937_64& rng, double lo = 0.0, double hi = 100.0) {
-  std::uniform_real_distribution<double> u(lo, hi);
-  Points p(n, 2);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    p(i, 0) = u(rng);
-    p(i, 1) = u(rng);
-  }
-  return p;
-}
-
-double trend_at(const ChannelParams& p, double x, double y) {
-  const double dx = x - kBase.x, dy = y - kBase.y;
-  const double r = std::sqrt(dx * dx + dy * dy + kBase.height * kBase.height);
-  return p.K_PL - 10.0 * p.n_PL * std::log10(r);
-}
-
-Matrix covariance(const Points& X, const ChannelParams& p) {
-  const Eigen::Index m = X.rows();
-  Matrix u(m, m);
-  for (Eigen::Index i = 0; i < m; ++i)
-    for (Eigen::Index j = 0; j < m; ++j)
-      u(i, j) = p.zeta2 * std::exp(-(X.row(i) - X.row(j)).norm() / p.beta) +
-                (i == j ? p.omega2 : 0.0);
-  return u;
-}
-
-// A draw of y ~ N(trend, U) through a plain Cholesky factorisation written out here.
-Vector draw_samples(const Points& X, const ChannelParams& p, std::mt19937_64& rng) {
-  const Eigen::Index m = X.rows();
-  Matrix l = covariance(X, p);
-  for (Eigen::Index j = 0; j < m; ++j) {
-    double d = l(j, j);
-    for (Eigen::Index k = 0; k < j; ++k) d -= l(j, k) * l(j, k);
-    if (!(d > 0.0)) throw std::runtime_error("test covariance is not positive definite");
-    l(j, j) = std::sqrt(d);
-    for (Eigen::Index i = j + 1; i < m; ++i) {
-      double s = l(i, j);
-      for (Eigen::Index k = 0; k < j; ++k) s -= l(i, k) * l(j, k);
-      l(i, j) = s / l(j, j);
-    }
-  }
-  std::normal_distribution<double> n01;
-  Vector z(m);
-  for (Eigen::Index i = 0; i < m; ++i) z(i) = n01(rng);
-  Vector y(m);
-  for (Eigen::Index i = 0; i < m; ++i) {
-    double s = 0.0;
-    for (Eigen::Index k = 0; k <= i; ++k) s += l(i, k) * z(k);
-    y(i) = trend_at(p, X(i, 0), X(i, 1)) + s;
-  }
-  return y;
-}
 
 // Eq. (4) by a direct dense solve (Eigen's LLT), independent of the library's path.
 Prediction reference(const Points& X, const Vector& y, const ChannelParams& p, const Points& Q) {

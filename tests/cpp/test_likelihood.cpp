@@ -12,9 +12,11 @@
 #include <string>
 
 #include "commfield/likelihood.hpp"
+#include "channel_data.hpp"
 #include "near.hpp"
 
 using commfield::Base;
+using namespace commfield::testing;  // channel_data.hpp
 using commfield::ChannelParams;
 using commfield::Likelihood;
 using commfield::Matrix;
@@ -24,60 +26,7 @@ using commfield::Vector5;
 
 namespace {
 
-const Base kBase{10.0, 10.0, 0.5};
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = 3.141592653589793;
-
-Points uniform_points(Eigen::Index n, std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> u(0.0, 100.0);
-  Points p(n, 2);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    p(i, 0) = u(rng);
-    p(i, 1) = u(rng);
-  }
-  return p;
-}
-
-double gamma2(double x, double y) {
-  const double dx = x - kBase.x, dy = y - kBase.y;
-  return -10.0 * std::log10(std::sqrt(dx * dx + dy * dy + kBase.height * kBase.height));
-}
-
-Matrix covariance(const Points& X, double zeta2, double beta, double omega2) {
-  const Eigen::Index m = X.rows();
-  Matrix u(m, m);
-  for (Eigen::Index i = 0; i < m; ++i)
-    for (Eigen::Index j = 0; j < m; ++j)
-      u(i, j) = zeta2 * std::exp(-(X.row(i) - X.row(j)).norm() / beta) + (i == j ? omega2 : 0.0);
-  return u;
-}
-
-// y ~ N(trend, U) through a plain Cholesky factorisation written out here.
-Vector draw_samples(const Points& X, const ChannelParams& p, std::mt19937_64& rng) {
-  const Eigen::Index m = X.rows();
-  Matrix l = covariance(X, p.zeta2, p.beta, p.omega2);
-  for (Eigen::Index j = 0; j < m; ++j) {
-    double d = l(j, j);
-    for (Eigen::Index k = 0; k < j; ++k) d -= l(j, k) * l(j, k);
-    if (!(d > 0.0)) throw std::runtime_error("test covariance is not positive definite");
-    l(j, j) = std::sqrt(d);
-    for (Eigen::Index i = j + 1; i < m; ++i) {
-      double s = l(i, j);
-      for (Eigen::Index k = 0; k < j; ++k) s -= l(i, k) * l(j, k);
-      l(i, j) = s / l(j, j);
-    }
-  }
-  std::normal_distribution<double> n01;
-  Vector z(m), y(m);
-  for (Eigen::Index i = 0; i < m; ++i) z(i) = n01(rng);
-  for (Eigen::Index i = 0; i < m; ++i) {
-    double s = 0.0;
-    for (Eigen::Index k = 0; k <= i; ++k) s += l(i, k) * z(k);
-    y(i) = p.K_PL + p.n_PL * gamma2(X(i, 0), X(i, 1)) + s;
-  }
-  return y;
-}
 
 // The multivariate normal log-density evaluated directly in scalar type T (long double
 // gives a reference about 2000 times more precise than the library's doubles).
