@@ -29,15 +29,15 @@ inline Points uniform_points(Eigen::Index n, std::mt19937_64& rng, double lo = 0
   return p;
 }
 
-/// @brief -10 log10 of the distance to kBase's antenna.
-inline double gamma2(double x, double y) {
-  const double dx = x - kBase.x, dy = y - kBase.y;
-  return -10.0 * std::log10(std::sqrt(dx * dx + dy * dy + kBase.height * kBase.height));
+/// @brief -10 log10 of the distance to the base's antenna.
+inline double gamma2(double x, double y, const Base& b = kBase) {
+  const double dx = x - b.x, dy = y - b.y;
+  return -10.0 * std::log10(std::sqrt(dx * dx + dy * dy + b.height * b.height));
 }
 
 /// @brief The path-loss trend K_PL + n_PL gamma2 at (x, y).
-inline double trend_at(const ChannelParams& p, double x, double y) {
-  return p.K_PL + p.n_PL * gamma2(x, y);
+inline double trend_at(const ChannelParams& p, double x, double y, const Base& b = kBase) {
+  return p.K_PL + p.n_PL * gamma2(x, y, b);
 }
 
 /// @brief U = zeta2 exp(-D / beta) + omega2 I.

@@ -1,7 +1,8 @@
 #pragma once
-/// @brief Helpers shared by the large-M tests (test_sparse.cpp, test_local.cpp): random
-/// positions, samples drawn from the channel model, and an Eigen-aware relative near-check
-/// that reports the worst entry.
+/// @brief Helpers shared by the large-M tests (test_sparse.cpp, test_local.cpp): samples
+/// drawn from the channel model through Eigen's Cholesky (faster than channel_data.hpp's
+/// written-out one at large M), and an Eigen-aware relative near-check that reports the
+/// worst entry.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -10,27 +11,14 @@
 #include <random>
 #include <sstream>
 
+#include "channel_data.hpp"
 #include "commfield/channel.hpp"
 
 namespace commfield::large_testing {
 
-inline const Base kBase{10.0, 10.0, 0.5};
-
-inline Points uniform_points(Eigen::Index n, std::mt19937_64& rng, double lo = 0.0,
-                             double hi = 100.0) {
-  std::uniform_real_distribution<double> u(lo, hi);
-  Points p(n, 2);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    p(i, 0) = u(rng);
-    p(i, 1) = u(rng);
-  }
-  return p;
-}
-
-inline double trend_at(const ChannelParams& p, double x, double y, const Base& b = kBase) {
-  const double dx = x - b.x, dy = y - b.y;
-  return p.K_PL - 10.0 * p.n_PL * std::log10(std::sqrt(dx * dx + dy * dy + b.height * b.height));
-}
+using testing::kBase;  // channel_data.hpp
+using testing::trend_at;
+using testing::uniform_points;
 
 /// y ~ N(trend, zeta2 exp(-D/beta) + omega2 I), drawn through a dense Cholesky written here.
 inline Vector draw_samples(const Points& X, const ChannelParams& p, std::mt19937_64& rng) {
