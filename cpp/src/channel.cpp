@@ -57,4 +57,22 @@ void require_finite(const PointsRef& a, const std::string& what) {
       }
 }
 
+void require_samples(const PointsRef& X, const VectorRef& y, Eigen::Index minimum,
+                     const char* needs) {
+  const Eigen::Index m = X.rows();
+  if (y.size() != m) {
+    std::ostringstream s;
+    s << "X has " << m << " rows but y has " << y.size() << " values";
+    throw std::invalid_argument(s.str());
+  }
+  if (m < minimum) {
+    std::ostringstream s;
+    s << needs << " needs at least " << minimum << (minimum == 1 ? " sample" : " samples")
+      << ", got " << m;
+    throw std::invalid_argument(s.str());
+  }
+  require_finite(X, "sample positions X");
+  require_finite(Eigen::Ref<const Eigen::MatrixXd>(y), "samples y");
+}
+
 }  // namespace commfield

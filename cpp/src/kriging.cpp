@@ -26,15 +26,8 @@ Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Ba
     : params_(params), base_(base) {
   params.validate();
   base.validate();
+  require_samples(X, y, 1, "kriging");
   const Eigen::Index m = X.rows();
-  if (y.size() != m) {
-    std::ostringstream s;
-    s << "X has " << m << " rows but y has " << y.size() << " values";
-    throw std::invalid_argument(s.str());
-  }
-  if (m < 1) throw std::invalid_argument("kriging needs at least one sample");
-  require_finite(X, "sample positions X");
-  require_finite(Eigen::Ref<const Eigen::MatrixXd>(y), "samples y");
   x_ = X.col(0).array();
   y_ = X.col(1).array();
 

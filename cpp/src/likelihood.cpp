@@ -17,19 +17,8 @@ constexpr double kLog2Pi = 1.8378770664093453;
 
 Likelihood::Likelihood(PointsRef X, VectorRef y, const Base& base) {
   base.validate();
+  require_samples(X, y, 3, "channel learning");
   const Eigen::Index m = X.rows();
-  if (y.size() != m) {
-    std::ostringstream s;
-    s << "X has " << m << " rows but y has " << y.size() << " values";
-    throw std::invalid_argument(s.str());
-  }
-  if (m < 3) {
-    std::ostringstream s;
-    s << "channel learning needs at least 3 samples, got " << m;
-    throw std::invalid_argument(s.str());
-  }
-  require_finite(X, "sample positions X");
-  require_finite(Eigen::Ref<const Eigen::MatrixXd>(y), "samples y");
   y_ = y;
   gamma_.resize(m, 2);
   dist_.resize(m, m);

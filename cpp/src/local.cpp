@@ -103,15 +103,8 @@ LocalKriging::LocalKriging(PointsRef X, VectorRef y, const ChannelParams& params
     s << "k_neighbors must be at least 1, got " << k;
     throw std::invalid_argument(s.str());
   }
+  require_samples(X, y, 1, "kriging");
   const Eigen::Index m = X.rows();
-  if (y.size() != m) {
-    std::ostringstream s;
-    s << "X has " << m << " rows but y has " << y.size() << " values";
-    throw std::invalid_argument(s.str());
-  }
-  if (m < 1) throw std::invalid_argument("kriging needs at least one sample");
-  require_finite(X, "sample positions X");
-  require_finite(Eigen::Ref<const Eigen::MatrixXd>(y), "samples y");
   p_ = std::make_unique<Impl>(X, params, base, k);
   p_->x = X.col(0).array();
   p_->y = X.col(1).array();

@@ -87,24 +87,13 @@ SparseLikelihood::SparseLikelihood(PointsRef X, VectorRef y, const Base& base,
                                    double taper_range)
     : s_(std::make_unique<State>()) {
   base.validate();
+  require_samples(X, y, 3, "channel learning");
   const Eigen::Index m = X.rows();
-  if (y.size() != m) {
-    std::ostringstream s;
-    s << "X has " << m << " rows but y has " << y.size() << " values";
-    throw std::invalid_argument(s.str());
-  }
-  if (m < 3) {
-    std::ostringstream s;
-    s << "channel learning needs at least 3 samples, got " << m;
-    throw std::invalid_argument(s.str());
-  }
   if (!(std::isfinite(taper_range) && taper_range > 0.0)) {
     std::ostringstream s;
     s << "taper_range must be a finite positive distance in metres, got " << taper_range;
     throw std::invalid_argument(s.str());
   }
-  require_finite(X, "sample positions X");
-  require_finite(Eigen::Ref<const Eigen::MatrixXd>(y), "samples y");
   State& st = *s_;
   st.theta = taper_range;
   st.y = y;

@@ -40,4 +40,10 @@ struct Base {
 void require_finite(const Eigen::Ref<const Eigen::MatrixXd>& a, const std::string& what);
 void require_finite(const PointsRef& a, const std::string& what);
 
+/// @brief Throws std::invalid_argument unless X has a row per entry of y, at least
+/// `minimum` of them, all finite. The message for too few names what needs them
+/// (`needs`: "kriging", "channel learning").
+void require_samples(const PointsRef& X, const VectorRef& y, Eigen::Index minimum,
+                     const char* needs);
+
 }  // namespace commfield
