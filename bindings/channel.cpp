@@ -2,6 +2,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <limits>
+
 #include "common.hpp"
 #include "commfield/kriging.hpp"
 #include "commfield/learning.hpp"
@@ -72,8 +74,9 @@ void register_channel(py::module_& m) {
       "fit_mle",
       [](PointsRef X, VectorRef y, double bx, double by, double bh, int n_starts,
          int max_evaluations, double xtol_rel, const Eigen::Vector3d& lower,
-         const Eigen::Vector3d& upper) {
+         const Eigen::Vector3d& upper, const Eigen::Vector3d& start) {
         MleOptions o;
+        o.start = start;
         o.n_starts = n_starts;
         o.max_evaluations = max_evaluations;
         o.xtol_rel = xtol_rel;
@@ -88,7 +91,10 @@ void register_channel(py::module_& m) {
       },
       py::arg("X"), py::arg("y"), py::arg("base_x"), py::arg("base_y"), py::arg("base_height"),
       py::arg("n_starts"), py::arg("max_evaluations"), py::arg("xtol_rel"), py::arg("lower"),
-      py::arg("upper"), "Maximum-likelihood channel fit: (params, report)");
+      py::arg("upper"),
+      py::arg("start") = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()),
+      "Maximum-likelihood channel fit: (params, report); start: a warm start (zeta2, beta, "
+      "omega2) tried first, NaN for none");
   m.def(
       "fit_wls",
       [](PointsRef X, VectorRef y, double bx, double by, double bh, int n_bins,

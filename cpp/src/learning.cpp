@@ -113,13 +113,17 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   detail::resolve_bounds(opt.bounds, s2, diam, lo, hi);
   const Eigen::Vector3d llo = lo.array().log(), lhi = hi.array().log();
 
-  // Starting points: the WLS estimate, then a spread over the box.
+  // Starting points: a warm start if given, the WLS estimate, then a spread over the box.
   std::vector<Eigen::Vector3d> starts;
-  try {
-    const FitResult w = fit_wls(X, y, base);
-    starts.emplace_back(std::log(w.params.zeta2), std::log(w.params.beta),
-                        std::log(std::max(w.params.omega2, 0.05 * s2)));
-  } catch (const std::exception&) {
+  if (opt.start.allFinite() && (opt.start.array() > 0.0).all())
+    starts.emplace_back(opt.start.array().log());
+  if (static_cast<int>(starts.size()) < opt.n_starts) {
+    try {
+      const FitResult w = fit_wls(X, y, base);
+      starts.emplace_back(std::log(w.params.zeta2), std::log(w.params.beta),
+                          std::log(std::max(w.params.omega2, 0.05 * s2)));
+    } catch (const std::exception&) {
+    }
   }
   const double fallback[][3] = {{1.0, 0.2, 0.1}, {0.5, 0.05, 0.3}, {2.0, 1.0, 0.02},
                                 {0.2, 0.01, 0.7}, {4.0, 2.0, 0.01}, {1.0, 0.5, 0.5}};

@@ -90,6 +90,9 @@ class ChannelModel:
         binned residual correlation).
     n_starts : int
         MLE starting points.
+    start : ChannelParams, optional
+        A warm start for the MLE: its zeta2, beta, omega2 are the first starting point
+        (e.g. the previous fit when samples were added); ``n_starts=1`` then starts only there.
     bounds : dict, optional
         ``{"zeta2": (lo, hi), "beta": (lo, hi), "omega2": (lo, hi)}`` for the MLE search;
         missing entries are set from the data (see the docs).
@@ -160,6 +163,7 @@ class ChannelModel:
         method: Literal["mle", "wls"] = "mle",
         *,
         n_starts: int = 4,
+        start: ChannelParams | None = None,
         max_evaluations: int = 500,
         bounds: dict[str, tuple[float, float]] | None = None,
         n_bins: int = 20,
@@ -179,6 +183,9 @@ class ChannelModel:
         if not isinstance(n_starts, (int, np.integer)) or n_starts < 1:
             raise ValueError(f"n_starts must be a positive integer, got {n_starts!r}")
         self.n_starts = int(n_starts)
+        if start is not None and not isinstance(start, ChannelParams):
+            raise ValueError(f"start must be a ChannelParams or None, got {type(start).__name__}")
+        self.start = start
         self.max_evaluations = int(max_evaluations)
         self.bounds = dict(bounds or {})
         for k, v in self.bounds.items():
@@ -280,8 +287,10 @@ class ChannelModel:
         bx, by = self.base
         if self.method == "mle":
             lo, hi = self._bound_arrays()
+            s = self.start
+            start = np.full(3, np.nan) if s is None else np.array([s.zeta2, s.beta, s.omega2])
             return _core.fit_mle(  # type: ignore[no-any-return]
-                X, y, bx, by, self.base_height, self.n_starts, self.max_evaluations, 1e-8, lo, hi
+                X, y, bx, by, self.base_height, self.n_starts, self.max_evaluations, 1e-8, lo, hi, start
             )
         return _core.fit_wls(  # type: ignore[no-any-return]
             X, y, bx, by, self.base_height, self.n_bins, self.max_distance or 0.0, self.min_pairs

@@ -220,14 +220,17 @@ class OnlineLearner:
         t0 = _time.perf_counter()
         w = self.world
         ch = w.scenario.channel
+        prev = None if robot is None else self._maps[robot]
         params, binding = self._params0, ""
         if self.refit:
-            fitter = ChannelModel(ch.base, ch.base_height, w.scenario.learning.method, solver="local")  # type: ignore[arg-type]
+            # MLE warm-started at the robot's previous parameters (one start); WLS refits.
+            warm = prev.params if prev is not None else self._params0
+            fitter = ChannelModel(ch.base, ch.base_height, w.scenario.learning.method,  # type: ignore[arg-type]
+                                  solver="local", n_starts=1, start=warm)
             p, rep, _ = fitter._fit_subsampled(X, y, "local")
             params = ChannelParams._from_core(p)
             binding = ",".join(rep["bounds_binding"])
         model = ChannelModel.from_params(params, X, y, ch.base, ch.base_height, solver="local", k_neighbors=self.k)
-        prev = None if robot is None else self._maps[robot]
         Q = self._centres
         if prev is None or prev.params != params:
             lam, grad = model.connectivity(Q, self.threshold, return_grad=True)

@@ -278,8 +278,9 @@ class LearningSection(_Section):
     online_samples: int = _param(0, "online: also update a robot's model once it holds this many new cells (0: not by count)", kind="int", ge=0)
     online_refit: bool = _param(
         False,
-        "online: refit the parameters at each update (method, on a subsample of 1 000 for many "
-        "samples); false: keep the initial parameters and update only the kriging",
+        "online: refit the parameters at each update (learning.method on a subsample of 1 000 "
+        "for many samples; the MLE from the robot's previous parameters); false: keep the "
+        "initial parameters and update only the kriging",
         kind="bool",
     )
     online_latency: float = _param(

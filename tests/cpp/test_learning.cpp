@@ -168,6 +168,32 @@ TEST(FitMle, SingleStartStillConverges) {
               1e-6 * std::abs(b.report.log_likelihood));
 }
 
+TEST(FitMle, WarmStartAtTheOptimumStaysThereCheaply) {
+  const Synthetic s = synthetic_sets()[2];
+  const FitResult full = commfield::fit_mle(s.X, s.y, kBase);
+  MleOptions warm;
+  warm.n_starts = 1;
+  warm.start << full.params.zeta2, full.params.beta, full.params.omega2;
+  const FitResult w = commfield::fit_mle(s.X, s.y, kBase, warm);
+  EXPECT_TRUE(w.report.converged) << w.report.message;
+  EXPECT_NEAR(w.report.log_likelihood, full.report.log_likelihood,
+              1e-8 * std::abs(full.report.log_likelihood));
+  EXPECT_LT(w.report.n_evaluations, full.report.n_evaluations);
+  // From a poor warm start it still reaches the optimum (the start is only a start).
+  MleOptions far = warm;
+  far.start << 10.0 * full.params.zeta2, 0.2 * full.params.beta, 5.0 * full.params.omega2;
+  const FitResult f = commfield::fit_mle(s.X, s.y, kBase, far);
+  EXPECT_NEAR(f.report.log_likelihood, full.report.log_likelihood,
+              1e-6 * std::abs(full.report.log_likelihood));
+  // An invalid start (a non-positive entry) is ignored: the WLS estimate starts instead.
+  MleOptions bad = warm;
+  bad.start(1) = -1.0;
+  MleOptions none;
+  none.n_starts = 1;
+  EXPECT_EQ(commfield::fit_mle(s.X, s.y, kBase, bad).report.log_likelihood,
+            commfield::fit_mle(s.X, s.y, kBase, none).report.log_likelihood);
+}
+
 TEST(StandardErrors, TrendAloneIsTheGlsCovariance) {
   // With the covariance fixed the information for (K_PL, n_PL) is Gamma^T U^-1 Gamma.
   const Synthetic s = synthetic_sets()[0];

@@ -1,6 +1,7 @@
 #pragma once
 /// @brief Channel learning from SNR samples: joint maximum likelihood (NLopt) and the
 /// authors' weighted least squares of the binned residual correlation (refs [15], [18]).
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,9 @@ struct MleOptions {
   int max_evaluations = 500;  ///< per local optimisation
   double xtol_rel = 1e-8;
   CovarianceBounds bounds;
+  /// A warm start (zeta2, beta, omega2): when all are finite and > 0 it is the first
+  /// starting point (clipped into the box), before the WLS estimate.
+  Eigen::Vector3d start = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
 };
 
 struct WlsOptions {
