@@ -168,9 +168,6 @@ class OnlineLearner:
         self._executor.shutdown(wait=True, cancel_futures=True)
 
     # -- records ------------------------------------------------------------------------------
-    def n_samples(self) -> list[int]:
-        return [int(r.known.sum()) for r in self._robots]
-
     def known_maps(self) -> NDArray[np.bool_]:
         """(N, nx, ny): the cells in each robot's sample set."""
         shape = self.world.grid.shape
