@@ -24,6 +24,18 @@ void resolve_bounds(const CovarianceBounds& b, double s2, double diameter, Eigen
   }
 }
 
+Subsample strided(const PointsRef& X, const VectorRef& y, Eigen::Index size) {
+  const Eigen::Index m = X.rows();
+  const Eigen::Index stride = (m + size - 1) / size;
+  const Eigen::Index ms = (m + stride - 1) / stride;
+  Subsample s{Points(ms, 2), Vector(ms)};
+  for (Eigen::Index i = 0; i < ms; ++i) {
+    s.X.row(i) = X.row(i * stride);
+    s.y(i) = y(i * stride);
+  }
+  return s;
+}
+
 namespace {
 
 struct Tracker {

@@ -11,6 +11,14 @@
 
 namespace commfield::detail {
 
+/// Every stride-th sample, stride = ceil(M / size): at most `size` of them, evenly spread
+/// over the sample order.
+struct Subsample {
+  Points X;
+  Vector y;
+};
+Subsample strided(const PointsRef& X, const VectorRef& y, Eigen::Index size);
+
 /// Names of the covariance parameters, in order.
 inline constexpr const char* kCovNames[3] = {"zeta2", "beta", "omega2"};
 

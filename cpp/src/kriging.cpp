@@ -160,14 +160,30 @@ PredictionGrad Kriging::predict_grad(PointsRef Q) const {
   for (Eigen::Index k0 = 0; k0 < n; k0 += bs)
     eval_block<true>(Q, k0, std::min(bs, n - k0), out.mean.data(), out.std.data(),
                      &out.grad_mean, &gvar, &out.singular);
-  for (Eigen::Index k = 0; k < n; ++k) {
+  variance_to_std(out, gvar);
+  return out;
+}
+
+void variance_to_std(PredictionGrad& out, const Points& gvar) {
+  for (Eigen::Index k = 0; k < out.std.size(); ++k) {
     const double s = std::sqrt(out.std(k));  // out.std holds the variance until here
     out.std(k) = s;
     // d sigma = d sigma^2 / (2 sigma); no gradient where sigma vanishes.
     out.grad_std.row(k) = s > 0.0 ? Eigen::RowVector2d(gvar.row(k) / (2.0 * s))
                                   : Eigen::RowVector2d::Zero();
   }
-  return out;
+}
+
+void require_threshold(double threshold) {
+  if (!std::isfinite(threshold))
+    throw std::invalid_argument("threshold must be a finite SNR in dB");
+}
+
+Connectivity connectivity_from(const Prediction& p, double threshold) {
+  const Eigen::Index n = p.mean.size();
+  const PredictionGrad pg{p.mean, p.var.cwiseSqrt(), Points::Zero(n, 2), Points::Zero(n, 2),
+                          BoolArray::Constant(n, true)};
+  return connectivity_from(pg, threshold);
 }
 
 Connectivity connectivity_from(const PredictionGrad& p, double threshold) {
@@ -191,13 +207,9 @@ Connectivity connectivity_from(const PredictionGrad& p, double threshold) {
 }
 
 Connectivity Kriging::connectivity(PointsRef Q, double threshold, bool with_grad) const {
-  if (!std::isfinite(threshold))
-    throw std::invalid_argument("threshold must be a finite SNR in dB");
-  if (with_grad) return connectivity_from(predict_grad(Q), threshold);
-  const Prediction p = predict(Q);
-  PredictionGrad pg{p.mean, p.var.cwiseSqrt(), Points::Zero(p.mean.size(), 2),
-                    Points::Zero(p.mean.size(), 2), BoolArray::Constant(p.mean.size(), true)};
-  return connectivity_from(pg, threshold);
+  require_threshold(threshold);
+  return with_grad ? connectivity_from(predict_grad(Q), threshold)
+                   : connectivity_from(predict(Q), threshold);
 }
 
 }  // namespace commfield

@@ -141,16 +141,9 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   const Eigen::Index m = lik.size();
   std::unique_ptr<Likelihood> sub;
   if (m > kExploreSize) {
-    const Eigen::Index stride = (m + kExploreSize - 1) / kExploreSize;
-    const Eigen::Index ms = (m + stride - 1) / stride;
-    Points xs(ms, 2);
-    Vector ys(ms);
-    for (Eigen::Index i = 0; i < ms; ++i) {
-      xs.row(i) = X.row(i * stride);
-      ys(i) = y(i * stride);
-    }
+    const detail::Subsample s = detail::strided(X, y, kExploreSize);
     try {
-      sub = std::make_unique<Likelihood>(xs, ys, base);
+      sub = std::make_unique<Likelihood>(s.X, s.y, base);
     } catch (const std::invalid_argument&) {
       sub.reset();  // a degenerate subsample: explore on all the data
     }

@@ -254,24 +254,14 @@ PredictionGrad LocalKriging::predict_grad(PointsRef Q) const {
   PredictionGrad out{Vector(n), Vector(n), Points(n, 2), Points(n, 2), BoolArray(n)};
   Points gvar(n, 2);
   p_->run<true>(Q, out.mean.data(), out.std.data(), &out.grad_mean, &gvar, &out.singular);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const double s = std::sqrt(out.std(k));  // out.std holds the variance until here
-    out.std(k) = s;
-    out.grad_std.row(k) = s > 0.0 ? Eigen::RowVector2d(gvar.row(k) / (2.0 * s))
-                                  : Eigen::RowVector2d::Zero();
-  }
+  variance_to_std(out, gvar);
   return out;
 }
 
 Connectivity LocalKriging::connectivity(PointsRef Q, double threshold, bool with_grad) const {
-  if (!std::isfinite(threshold))
-    throw std::invalid_argument("threshold must be a finite SNR in dB");
-  if (with_grad) return connectivity_from(predict_grad(Q), threshold);
-  const Prediction p = predict(Q);
-  const Eigen::Index n = p.mean.size();
-  PredictionGrad pg{p.mean, p.var.cwiseSqrt(), Points::Zero(n, 2), Points::Zero(n, 2),
-                    BoolArray::Constant(n, true)};
-  return connectivity_from(pg, threshold);
+  require_threshold(threshold);
+  return with_grad ? connectivity_from(predict_grad(Q), threshold)
+                   : connectivity_from(predict(Q), threshold);
 }
 
 }  // namespace commfield

@@ -302,14 +302,8 @@ SparseFitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base,
 
   // Start: the dense MLE on an evenly strided subsample, in the same box.
   const Eigen::Index m = X.rows();
-  const Eigen::Index stride = (m + opt.explore_size - 1) / opt.explore_size;
-  const Eigen::Index ms = (m + stride - 1) / stride;
-  Points xs(ms, 2);
-  Vector ys(ms);
-  for (Eigen::Index i = 0; i < ms; ++i) {
-    xs.row(i) = X.row(i * stride);
-    ys(i) = y(i * stride);
-  }
+  const detail::Subsample sub = detail::strided(X, y, opt.explore_size);
+  const Eigen::Index ms = sub.X.rows();
   std::ostringstream msg;
   Eigen::Vector3d start(std::log(s2), std::log(0.2 * extent), std::log(0.1 * s2));
   int explore_evaluations = 0;
@@ -318,7 +312,7 @@ SparseFitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base,
     mo.n_starts = opt.n_starts;
     mo.bounds.lower = lo;
     mo.bounds.upper = hi;
-    const FitResult d = fit_mle(xs, ys, base, mo);
+    const FitResult d = fit_mle(sub.X, sub.y, base, mo);
     start << std::log(d.params.zeta2), std::log(d.params.beta), std::log(d.params.omega2);
     explore_evaluations = d.report.n_evaluations;
     msg << "started from the dense MLE on " << ms << " of " << m << " samples;";

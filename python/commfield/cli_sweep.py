@@ -8,7 +8,6 @@ function of the parsed arguments returning the exit status (0: every run finishe
 from __future__ import annotations
 
 import argparse
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -86,12 +85,7 @@ def add_parsers(subparsers: Any) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the sweep commands alone (the full CLI is ``commfield.cli.main``)."""
-    parser = argparse.ArgumentParser(prog="commfield")
-    add_parsers(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except ValueError as err:
-        print(f"commfield {args.command}: error: {err}", file=sys.stderr)
-        return 2
+    """The command line (``commfield.cli.main``), which includes the sweep commands."""
+    from .cli import main as cli_main
+
+    return cli_main(argv)

@@ -24,10 +24,7 @@ using commfield::Points;
 using commfield::Prediction;
 using commfield::PredictionGrad;
 using commfield::Vector;
-using commfield::large_testing::all_near;
-using commfield::large_testing::draw_samples;
-using commfield::large_testing::kBase;
-using commfield::large_testing::uniform_points;
+using namespace commfield::large_testing;  // all_near, draw_samples, kBase, uniform_points
 
 namespace {
 

@@ -64,5 +64,12 @@ class Kriging {
 
 /// @brief lambda-bar and its gradient from a mean, deviation and their gradients.
 Connectivity connectivity_from(const PredictionGrad& p, double threshold);
+/// @brief lambda-bar alone (gradient zero) from a mean and a variance.
+Connectivity connectivity_from(const Prediction& p, double threshold);
+/// @brief Throws std::invalid_argument unless the threshold is a finite SNR.
+void require_threshold(double threshold);
+/// @brief A predictor's last step: out.std holds the variance and gvar its gradient;
+/// turns them into the deviation and its gradient (none where the deviation vanishes).
+void variance_to_std(PredictionGrad& out, const Points& gvar);
 
 }  // namespace commfield
