@@ -1,6 +1,7 @@
 """Records today's results so that a change can be checked against them bit for bit.
 
-    python tests/python/regression/record.py        # writes tests/python/regression/*.{nc,json}
+    python tests/python/regression/record.py --machine     # this machine's records
+    python tests/python/regression/record.py --reference   # the reference (see Machines)
 
 Three records, each computed with one BLAS/OpenMP thread (results with more than 500
 samples depend in their last bits on the thread count):
@@ -14,10 +15,20 @@ samples depend in their last bits on the thread count):
 
 ``test_regression.py`` recomputes each and compares them exactly. Rerun this script only
 when a change is *meant* to move a result, and say so in the commit.
+
+Machines. The compiled core is built for the machine's CPU (``-march=native``) and OpenBLAS
+picks its kernels at run time, so the last bits of a result depend on the CPU: the same code
+gives the same bits on one machine, not across machines. The records in this directory are the
+*reference* (written on the first machine; a CPU whose record is not here compares with them
+to the tolerances of ``test_regression.py``). ``python record.py --machine`` writes this
+machine's own records under ``machines/<key>/`` (``key`` from :func:`machine`: the CPU model,
+its vector extensions and the BLAS kernel set), against which the test then compares bit for
+bit. Re-record every machine's records when a change is meant to move a result.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import sys
@@ -133,15 +144,68 @@ def fits() -> dict[str, Any]:
     return out
 
 
-def main() -> None:
+_ISA = ("avx", "avx2", "fma", "avx512f", "avx512dq", "avx512vl", "neon", "asimd", "sve")
+
+
+def machine() -> dict[str, Any]:
+    """What decides the last bits: the CPU model, its vector extensions, the BLAS kernels."""
+    import scipy.linalg  # noqa: F401  (loads every BLAS the records use, so that the
+    from threadpoolctl import threadpool_info  # key does not depend on what ran before)
+
+    import commfield  # noqa: F401
+
+    model, flags = "unknown", set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
+            key, _, value = line.partition(":")
+            key = key.strip().lower()
+            if key in ("model name", "cpu model") and model == "unknown":
+                model = value.strip()
+            elif key in ("flags", "features") and not flags:
+                flags = set(value.split())
+    except OSError:
+        pass
+    blas = sorted(
+        {
+            f"{i.get('internal_api')}:{i.get('architecture')}"
+            for i in threadpool_info()
+            if i.get("user_api") == "blas"
+        }
+    )
+    return {"cpu": model, "isa": sorted(flags.intersection(_ISA)), "blas": blas}
+
+
+def machine_key(info: dict[str, Any] | None = None) -> str:
+    text = json.dumps(machine() if info is None else info, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def machine_dir() -> Path:
+    """Where this machine's own records are (they may not exist)."""
+    return HERE / "machines" / machine_key()
+
+
+def write(out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
     ds = paper_dataset()
     enc = {v: {"zlib": True, "complevel": 4} for v in ds.data_vars if ds[v].dtype.kind in "fiub"}
-    ds.to_netcdf(HERE / "paper_run.nc", engine="h5netcdf", encoding=enc)
-    (HERE / "sweep.json").write_text(json.dumps(sweep_rows(), indent=0) + "\n", encoding="utf-8")
-    (HERE / "fits.json").write_text(json.dumps(fits(), indent=1) + "\n", encoding="utf-8")
-    print(
-        "wrote", *(HERE / n for n in ("paper_run.nc", "sweep.json", "fits.json")), file=sys.stderr
-    )
+    ds.to_netcdf(out / "paper_run.nc", engine="h5netcdf", encoding=enc)
+    (out / "sweep.json").write_text(json.dumps(sweep_rows(), indent=0) + "\n", encoding="utf-8")
+    (out / "fits.json").write_text(json.dumps(fits(), indent=1) + "\n", encoding="utf-8")
+    names = ["paper_run.nc", "sweep.json", "fits.json"]
+    if out != HERE:
+        (out / "machine.json").write_text(json.dumps(machine(), indent=1) + "\n", encoding="utf-8")
+        names.append("machine.json")
+    print("wrote", *(out / n for n in names), file=sys.stderr)
+
+
+def main() -> None:
+    if sys.argv[1:] == ["--machine"]:
+        write(machine_dir())
+    elif sys.argv[1:] == ["--reference"]:
+        write(HERE)
+    else:
+        sys.exit("usage: record.py [--reference | --machine]")
 
 
 if __name__ == "__main__":
