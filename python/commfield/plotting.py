@@ -16,6 +16,12 @@ drawn transposed with the origin at the lower left, so the picture is the worksp
 seen from above. Tick labels are plain numbers (no offset such as "+4.6e6"), so that
 projected coordinates read as they are.
 
+Obstacles: every map takes ``obstacles=``: None (default) draws the run's
+``obstacle_height`` when it has one, False draws none, and an :class:`commfield.Obstacles`
+or an ``(nx, ny)`` array of heights draws those; obstacle cells are filled grey
+(:data:`OBSTACLE_COLOR`) over the map. :func:`plot_environment` shows a real place: line
+of sight, the predicted lambda-bar and the true connectivity side by side.
+
 Colours: the line of a trajectory is coloured by the robot's mode (:data:`MODE_COLORS`);
 each robot has its own colour too (:func:`robot_colors`, the same in every figure and in
 the animation), drawn as a halo under its path, on its markers and its label.
@@ -37,10 +43,12 @@ __all__ = [
     "FORMATS",
     "MODE_COLORS",
     "MODE_NAMES",
+    "OBSTACLE_COLOR",
     "ROBOT_COLORS",
     "animate_run",
     "connected_patches",
     "plot_connectivity",
+    "plot_environment",
     "plot_field",
     "plot_fit",
     "plot_lambda",
@@ -63,6 +71,10 @@ ROBOT_COLORS = (
     "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#bcbd22", "#17becf",
     "#1b9e77", "#7570b3", "#e7298a", "#66a61e", "#a6761d",
 )  # fmt: skip
+#: Fill colour of obstacle cells (buildings) on every map.
+OBSTACLE_COLOR = "#8c8c8c"
+#: Colours of the line-of-sight panel of :func:`plot_environment`: LOS, NLOS.
+LOS_COLORS = ("#fde68a", "#1e3a8a")
 #: File formats the figures can be written in.
 FORMATS = ("png", "pdf", "svg")
 
@@ -181,6 +193,54 @@ def _mark_samples(ax: Any, samples: NDArray[np.float64] | None) -> None:
             label=f"learning samples ({len(samples)})",
             zorder=5,
         )
+
+
+def _obstacle_heights(
+    ds: Any, obstacles: Any, shape: tuple[int, ...]
+) -> NDArray[np.float64] | None:
+    """The obstacle heights to draw (see the module docstring), checked against ``shape``."""
+    if obstacles is False:
+        return None
+    if obstacles is None or obstacles is True:
+        if ds is not None and "obstacle_height" in ds.variables:
+            return _map_xy(ds, "obstacle_height")
+        if obstacles is True:
+            raise ValueError("obstacles=True but the run dataset has no obstacle_height")
+        return None
+    h = np.asarray(getattr(obstacles, "heights", obstacles), dtype=np.float64)
+    if h.shape != tuple(shape):
+        raise ValueError(
+            f"obstacles must be None, False, a commfield.Obstacles or heights of the map's shape "
+            f"{tuple(shape)}, got shape {h.shape}"
+        )
+    return h
+
+
+def _draw_obstacles(
+    ax: Any, heights: NDArray[np.float64] | None, extent: tuple[float, ...]
+) -> bool:
+    """Fill the obstacle cells grey over what is drawn; returns whether there were any."""
+    if heights is None or not (heights > 0).any():
+        return False
+    from matplotlib.colors import ListedColormap
+
+    ax.imshow(
+        np.ma.masked_where(heights.T <= 0, np.ones_like(heights.T)),
+        origin="lower",
+        extent=extent,
+        cmap=ListedColormap([OBSTACLE_COLOR]),
+        vmin=0.0,
+        vmax=1.0,
+        interpolation="nearest",
+        zorder=2,
+    )
+    return True
+
+
+def _obstacle_handle() -> Any:
+    from matplotlib.patches import Patch
+
+    return Patch(fc=OBSTACLE_COLOR, ec="k", lw=0.6, label="obstacles (buildings)")
 
 
 def _workspace_axes(ax: Any, extent: tuple[float, float, float, float]) -> None:
@@ -305,6 +365,7 @@ def plot_field(
     ds: Any,
     path: str | PathLike[str] | None = None,
     *,
+    obstacles: Any = None,
     ax: Any = None,
     format: str | None = None,
     dpi: float | None = None,
@@ -317,6 +378,9 @@ def plot_field(
         The run.
     path : path, optional
         Where to save the figure; without one the axes are returned.
+    obstacles : None, False, Obstacles or array, optional
+        The obstacles drawn grey: None, the run's ``obstacle_height`` if it has one; False,
+        none; or these heights.
     ax : matplotlib Axes, optional
         Draw into these axes (its figure is the one saved); default: a new figure.
     format : {"png", "pdf", "svg"}, optional
@@ -339,6 +403,7 @@ def plot_field(
         _map_xy(ds, "s").T, origin="lower", extent=ext, cmap="viridis", interpolation="nearest"
     )
     ax.figure.colorbar(im, ax=ax, label="s(q)")
+    _draw_obstacles(ax, _obstacle_heights(ds, obstacles, im.get_array().T.shape), ext)
     _workspace_axes(ax, ext)
     ax.set_title("Field s(q)")
     return _finish(ax, path, format, dpi)
@@ -378,6 +443,7 @@ def plot_connectivity(
     min_patch_share: float = 0.005,
     *,
     samples: bool = False,
+    obstacles: Any = None,
     ax: Any = None,
     format: str | None = None,
     dpi: float | None = None,
@@ -388,8 +454,8 @@ def plot_connectivity(
     area; only those covering at least ``min_patch_share`` of the workspace get a number
     (shadowing leaves many specks of a few cells). With ``samples`` the learning samples
     are marked too. The legend names what is drawn: connected, not connected, the patch
-    numbers, the fusion center and the samples. ``path``, ``ax``, ``format``, ``dpi`` and
-    the return value: as :func:`plot_field`.
+    numbers, the fusion center and the samples. ``path``, ``obstacles``, ``ax``,
+    ``format``, ``dpi`` and the return value: as :func:`plot_field`.
     """
     from matplotlib.lines import Line2D
 
@@ -402,8 +468,9 @@ def plot_connectivity(
     labels, n = connected_patches(_map_xy(ds, "snr_db"), th)
     ax = _axes(ax, (7.6, 5.4))
     _draw_connectivity(ax, labels > 0, ext)
+    drew = _draw_obstacles(ax, _obstacle_heights(ds, obstacles, labels.shape), ext)
     big = _number_patches(ax, labels, n, x, y, min_patch_share)
-    handles = _connectivity_handles(th)
+    handles = _connectivity_handles(th) + ([_obstacle_handle()] if drew else [])
     if big:
         handles.append(
             Line2D([], [], ls="none", marker="s", ms=8, mfc="white", mec="tab:red",
@@ -432,13 +499,15 @@ def plot_lambda(
     ds: Any,
     path: str | PathLike[str] | None = None,
     *,
+    obstacles: Any = None,
     ax: Any = None,
     format: str | None = None,
     dpi: float | None = None,
 ) -> Any:
     """The predicted probability of connectivity lambda_bar (Eq. 7) with the learning samples.
 
-    ``path``, ``ax``, ``format``, ``dpi`` and the return value: as :func:`plot_field`.
+    ``path``, ``obstacles``, ``ax``, ``format``, ``dpi`` and the return value: as
+    :func:`plot_field`.
     """
     _check_dpi(dpi)
     ds = _as_dataset(ds)
@@ -456,6 +525,7 @@ def plot_lambda(
         interpolation="nearest",
     )
     ax.figure.colorbar(im, ax=ax, label="predicted probability of connectivity")
+    _draw_obstacles(ax, _obstacle_heights(ds, obstacles, im.get_array().T.shape), ext)
     _mark_samples(ax, _samples(ds))
     _mark_base(ax, _base(ds))
     _workspace_axes(ax, ext)
@@ -465,7 +535,14 @@ def plot_lambda(
 
 
 def _learned_panel(
-    ax: Any, ds: Any, m: NDArray[np.float64], cells: Any, C: Any, title: str, color: str
+    ax: Any,
+    ds: Any,
+    m: NDArray[np.float64],
+    cells: Any,
+    C: Any,
+    title: str,
+    color: str,
+    heights: NDArray[np.float64] | None = None,
 ) -> Any:
     """One panel of :func:`plot_lambda_learned`; returns its image."""
     x, y = ds["x"].values, ds["y"].values
@@ -476,6 +553,7 @@ def _learned_panel(
     ax.contour(
         x, y, ((m >= 0.5) != C).T.astype(float), levels=[0.5], colors="tab:cyan", linewidths=0.6
     )
+    _draw_obstacles(ax, heights, ext)
     if cells is not None:
         xx, yy = np.meshgrid(x, y, indexing="ij")
         ax.scatter(xx[cells], yy[cells], s=0.6, c="tab:green", linewidths=0, label="samples")
@@ -493,6 +571,7 @@ def plot_lambda_learned(
     ds: Any,
     path: str | PathLike[str] | None = None,
     *,
+    obstacles: Any = None,
     ax: Any = None,
     format: str | None = None,
     dpi: float | None = None,
@@ -502,7 +581,7 @@ def plot_lambda_learned(
 
     One panel for the initial model and one per robot (titled in the robot's colour):
     ``ax`` is a sequence of that many axes. ``path``, ``format``, ``dpi`` and the return
-    value (the array of axes without a path): as :func:`plot_field`.
+    value (the array of axes without a path), ``obstacles``: as :func:`plot_field`.
     """
     _check_dpi(dpi)
     ds = _as_dataset(ds)
@@ -514,8 +593,9 @@ def plot_lambda_learned(
     maps = [("initial model", _map_xy(ds, "lambda_bar"), None)]
     maps += [(f"robot {k + 1} at T", lam[k], known[k]) for k in range(lam.shape[0])]
     axes = _panels(ax, len(maps), (4.6 * len(maps), 4.4))
+    heights = _obstacle_heights(ds, obstacles, C.shape)
     for a, (title, m, cells), color in zip(axes, maps, colors):
-        im = _learned_panel(a, ds, m, cells, C, title, color)
+        im = _learned_panel(a, ds, m, cells, C, title, color, heights)
     axes[0].figure.colorbar(im, ax=list(axes), label="lambda-bar", shrink=0.8)
     return _finish(axes, path, format, dpi)
 
@@ -579,6 +659,7 @@ def plot_trajectories(
     ds: Any,
     path: str | PathLike[str] | None = None,
     *,
+    obstacles: Any = None,
     ax: Any = None,
     format: str | None = None,
     dpi: float | None = None,
@@ -587,8 +668,8 @@ def plot_trajectories(
 
     Each robot's path is drawn in the colours of its modes over a halo of the robot's own
     colour (:func:`robot_colors`); empty circles mark the start positions, filled ones the
-    final positions. ``path``, ``ax``, ``format``, ``dpi`` and the return value: as
-    :func:`plot_field`.
+    final positions. ``path``, ``obstacles``, ``ax``, ``format``, ``dpi`` and the return
+    value: as :func:`plot_field`.
     """
     _check_dpi(dpi)
     ds = _as_dataset(ds)
@@ -599,16 +680,125 @@ def plot_trajectories(
     pos = np.asarray(ds["position"].transpose("time", "robot", "xy").values, dtype=np.float64)
     mode = np.asarray(ds["mode"].transpose("time", "robot").values).astype(np.int64)
     ax = _axes(ax, (7.6, 5.6))
-    _draw_connectivity(ax, _map_xy(ds, "snr_db") >= th, ext)
+    C = _map_xy(ds, "snr_db") >= th
+    _draw_connectivity(ax, C, ext)
+    drew = _draw_obstacles(ax, _obstacle_heights(ds, obstacles, C.shape), ext)
     handles = [_draw_robot(ax, r, pos[:, r], mode[:, r]) for r in range(pos.shape[1])]
     base = _base(ds)
     _mark_base(ax, base)
     present = sorted({int(m) for m in np.unique(mode)})
     handles += _trajectory_handles(present, base) + _connectivity_handles(th)
+    handles += [_obstacle_handle()] if drew else []
     _workspace_axes(ax, ext)
     _outside_legend(ax, handles)
     ax.set_title(f"Trajectories over the connectivity map (SNR >= {th:g} dB)", fontsize=10)
     return _finish(ax, path, format, dpi)
+
+
+def _line_of_sight(ds: Any, heights: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """The run's ``line_of_sight``, or one computed from the heights and the base attributes."""
+    if "line_of_sight" in ds.variables:
+        return np.asarray(ds["line_of_sight"].transpose("x", "y").values).astype(bool)
+    from .grid import Grid
+    from .obstacles import Obstacles
+
+    base = _base(ds)
+    if base is None:
+        raise ValueError(
+            "run dataset has neither line_of_sight nor a base attribute to compute it from"
+        )
+    x, y = np.asarray(ds["x"].values), np.asarray(ds["y"].values)
+    cell = float(x[1] - x[0])
+    grid = Grid(
+        size=(x.size * cell, y.size * cell), cell=cell, origin=(x[0] - cell / 2, y[0] - cell / 2)
+    )
+    obs = Obstacles(grid, heights, float(ds.attrs.get("antenna_height", 1.5)))
+    return obs.geometry(base, float(ds.attrs.get("base_height", 0.0))).los
+
+
+def plot_environment(
+    ds: Any,
+    path: str | PathLike[str] | None = None,
+    *,
+    ax: Any = None,
+    format: str | None = None,
+    dpi: float | None = None,
+) -> Any:
+    """A real place: line of sight, the predicted lambda-bar and the true connectivity.
+
+    Three panels over the run's buildings (grey): the free cells the base antenna sees
+    (LOS) or not (NLOS); the predicted probability of connectivity lambda-bar (Eq. 7)
+    with the learning samples; the true connectivity (SNR >= threshold, white) with the
+    contour where lambda-bar = 0.5. The titles give the LOS share and the agreement of
+    "lambda-bar >= 0.5" with the true connectivity over the free cells. The run must have
+    ``obstacle_height`` (and ``line_of_sight``, or the base and ``base_height`` attributes
+    to compute it). ``ax`` is a sequence of three axes; ``path``, ``format``, ``dpi`` and
+    the return value (the axes without a path): as :func:`plot_field`.
+    """
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    _check_dpi(dpi)
+    ds = _as_dataset(ds)
+    _require(ds, ["obstacle_height", "lambda_bar", "snr_db"])
+    th = _threshold(ds)
+    x, y = ds["x"].values, ds["y"].values
+    ext = _extent(x, y)
+    heights = _map_xy(ds, "obstacle_height")
+    free = heights <= 0
+    los = _line_of_sight(ds, heights)
+    lam = _map_xy(ds, "lambda_bar")
+    C = _map_xy(ds, "snr_db") >= th
+    n_free = max(int(free.sum()), 1)
+    agree = float(((lam >= 0.5) == C)[free].sum()) / n_free
+    axes = _panels(ax, 3, (17.0, 5.4))
+    base = _base(ds)
+
+    a = axes[0]
+    a.imshow(los.T.astype(float), origin="lower", extent=ext, interpolation="nearest",
+             cmap=ListedColormap([LOS_COLORS[1], LOS_COLORS[0]]), vmin=0.0, vmax=1.0)  # fmt: skip
+    _draw_obstacles(a, heights, ext)
+    _mark_base(a, base)
+    _workspace_axes(a, ext)
+    a.set_title(
+        f"Line of sight from the base antenna: {100 * float(los[free].sum()) / n_free:.1f} % "
+        "of the free cells",
+        fontsize=10,
+    )
+    a.legend(
+        handles=[
+            Patch(fc=LOS_COLORS[0], ec="k", lw=0.6, label="LOS"),
+            Patch(fc=LOS_COLORS[1], ec="k", lw=0.6, label="NLOS"),
+            _obstacle_handle(),
+            *([_base_handle()] if base is not None else []),
+        ],
+        loc="upper right",
+        fontsize=7,
+        framealpha=0.85,
+    )
+
+    a = axes[1]
+    im = a.imshow(np.where(free, lam, np.nan).T, origin="lower", extent=ext, cmap="magma",
+                  vmin=0.0, vmax=1.0, interpolation="nearest")  # fmt: skip
+    a.figure.colorbar(im, ax=a, fraction=0.046, pad=0.03, label="lambda-bar")
+    _draw_obstacles(a, heights, ext)
+    _mark_samples(a, _samples(ds))
+    _mark_base(a, base)
+    _workspace_axes(a, ext)
+    a.set_title("Predicted connectivity lambda-bar (Eq. 7)", fontsize=10)
+
+    a = axes[2]
+    _draw_connectivity(a, C, ext)
+    a.contour(x, y, lam.T, levels=[0.5], colors="tab:cyan", linewidths=0.8, zorder=3)
+    _draw_obstacles(a, heights, ext)
+    _mark_base(a, base)
+    _workspace_axes(a, ext)
+    a.set_title(
+        f"True connectivity (SNR >= {th:g} dB), cyan: lambda-bar = 0.5;\n"
+        f"lambda-bar >= 0.5 agrees on {100 * agree:.1f} % of the free cells",
+        fontsize=10,
+    )
+    return _finish(axes, path, format, dpi)
 
 
 def plot_mean_P(
@@ -665,8 +855,10 @@ def plot_run(
     -------
     list of pathlib.Path
         ``field`` (Fig. 3), ``connectivity`` (Fig. 1 right), ``lambda_bar``,
-        ``trajectories`` (Fig. 4), ``mean_P`` (Fig. 5) and, for a run with online
-        learning, ``lambda_learned`` (:func:`plot_lambda_learned`), each ``.<format>``.
+        ``trajectories`` (Fig. 4), ``mean_P`` (Fig. 5), for a run with online
+        learning ``lambda_learned`` (:func:`plot_lambda_learned`) and for a run with
+        obstacles ``environment`` (:func:`plot_environment`), each ``.<format>``. The
+        maps draw the run's obstacles.
     """
     fmt = _check_format(format)
     _check_dpi(dpi)
@@ -682,6 +874,8 @@ def plot_run(
     ]
     if "lambda_bar_learned" in ds:
         figures.append(("lambda_learned", plot_lambda_learned))
+    if "obstacle_height" in ds:
+        figures.append(("environment", plot_environment))
     return [f(ds, out / f"{name}.{fmt}", format=fmt, dpi=dpi) for name, f in figures]
 
 
@@ -719,6 +913,7 @@ def animate_run(
     max_frames: int = 150,
     trail: bool = True,
     *,
+    obstacles: Any = None,
     dpi: float = 80,
 ) -> Path:
     """Write an animated GIF of the robots moving over the connectivity map.
@@ -738,6 +933,8 @@ def animate_run(
         At most this many frames, evenly spaced over the recorded times.
     trail : bool
         Draw each robot's path so far.
+    obstacles : None, False, Obstacles or array, optional
+        As :func:`plot_field`.
     dpi : float
         Resolution of the frames.
     """
@@ -760,7 +957,9 @@ def animate_run(
     fig = _figure((5.0, 5.0), layout=None)
     ax = fig.add_subplot()
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.1, top=0.93)
-    _draw_connectivity(ax, _map_xy(ds, "snr_db") >= th, ext)
+    C = _map_xy(ds, "snr_db") >= th
+    _draw_connectivity(ax, C, ext)
+    _draw_obstacles(ax, _obstacle_heights(ds, obstacles, C.shape), ext)
     _mark_base(ax, _base(ds))
     _workspace_axes(ax, ext)
     n = pos.shape[1]
@@ -806,6 +1005,7 @@ def plot_fit(
     *,
     base: Any = None,
     threshold: float | None = None,
+    obstacles: Any = None,
     ax: Any = None,
     format: str | None = None,
     dpi: float | None = None,
@@ -826,6 +1026,8 @@ def plot_fit(
         The fusion center, marked if given.
     threshold : float, optional
         The SNR threshold (dB) named in the lambda_bar panel's title.
+    obstacles : commfield.Obstacles or (nx, ny) array, optional
+        Obstacle heights, drawn grey on every panel.
     ax : sequence of 3 matplotlib Axes, optional
         Draw the three panels into these; default: a new figure.
     format, dpi
@@ -836,6 +1038,7 @@ def plot_fit(
     pts = np.asarray(samples, dtype=np.float64).reshape(-1, 2)
     b = None if base is None else tuple(float(v) for v in np.asarray(base).reshape(2))
     ext = _extent(grid.x(), grid.y())
+    heights = None if obstacles is None else _obstacle_heights(None, obstacles, tuple(grid.shape))
     axes = _panels(ax, 3, (15.0, 4.6))
     th = f" (SNR >= {threshold:g} dB)" if threshold is not None else ""
     specs = [
@@ -848,6 +1051,7 @@ def plot_fit(
             m.T, origin="lower", extent=ext, cmap=cmap, vmin=lo, vmax=hi, interpolation="nearest"
         )
         a.figure.colorbar(im, ax=a, fraction=0.046, pad=0.03)
+        _draw_obstacles(a, heights, ext)
         _mark_samples(a, pts if len(pts) else None)
         _mark_base(a, b)  # type: ignore[arg-type]
         _workspace_axes(a, ext)

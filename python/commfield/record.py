@@ -15,6 +15,12 @@ is a dimensionless signal (the paper's P(q, 0) = 1), so its estimate, and the va
 P in the field's units squared, have units ``1``. One variable has no single unit:
 ``update_params`` holds the five channel parameters (dB, 1, dB^2, m, dB^2), named in its
 ``param_units`` attribute. ``commfield_format_version`` marks a commfield run file.
+
+A run in a real place adds, when it has obstacles, ``obstacle_height`` (m, on ``x``, ``y``)
+and ``line_of_sight`` (a flag: the base antenna sees the cell's antenna), with the
+attributes ``obstacles_source`` and ``antenna_height``; with ``channel.kind = "map"`` the
+attributes ``channel_kind``, ``channel_map`` (as the scenario names it),
+``channel_map_path`` (the file read) and ``map_floored_cells`` (cells that took the floor).
 """
 
 from __future__ import annotations
@@ -87,9 +93,15 @@ def make_dataset(
 
     attrs = _run_attrs(sc, world, strategy, stats)
     attrs.update(_online_attrs(sc, learner))
+    attrs.update(_place_attrs(world))
     online_vars = _online_vars(sc, world, learner)
     h = mission.history()
-    data = {**_history_vars(h), **_map_vars(world, mission, sc.n_robots), **online_vars}
+    data = {
+        **_history_vars(h),
+        **_map_vars(world, mission, sc.n_robots),
+        **_obstacle_vars(world),
+        **online_vars,
+    }
     coords = _coords(world, np.asarray(h["time"], dtype=np.float64), sc.n_robots, bool(online_vars))
     ds = xr.Dataset(data, coords=coords, attrs=attrs)
     return with_grid_mapping(ds, getattr(world, "crs", None))
@@ -274,6 +286,57 @@ def _map_vars(world: World, mission: Any, n: int) -> dict[str, _Var]:
             {"long_name": "sampled SNR", "units": "dB"},
         ),
     }
+
+
+def _place_attrs(world: World) -> dict[str, Any]:
+    """Attributes of a real place: the map the channel came from, the obstacles' source.
+
+    None for the paper's world (a simulated channel without obstacles), whose record
+    stays as it was."""
+    sc = world.scenario
+    attrs: dict[str, Any] = {}
+    if sc.channel.kind == "map":
+        path = getattr(world.truth, "path", "")
+        attrs.update(
+            {
+                "channel_kind": "map",
+                "channel_map": sc.channel.map,
+                "channel_map_path": str(path),
+                "map_floored_cells": int(np.count_nonzero(getattr(world.truth, "floored", 0))),
+            }
+        )
+    if world.obstacles is not None:
+        attrs["channel_kind"] = sc.channel.kind
+        attrs["obstacles_source"] = world.obstacles_source
+        attrs["antenna_height"] = float(world.obstacles.antenna_height)
+    return attrs
+
+
+def _obstacle_vars(world: World) -> dict[str, _Var]:
+    """``obstacle_height`` and ``line_of_sight`` on (x, y) when the world has obstacles."""
+    if world.obstacles is None:
+        return {}
+    xy = ("x", "y")
+    out: dict[str, _Var] = {
+        "obstacle_height": (
+            xy,
+            np.asarray(world.obstacles.heights, dtype=np.float64),
+            {
+                "long_name": "obstacle top above the ground (0: a free cell)",
+                "units": "m",
+            },
+        )
+    }
+    if world.line_of_sight is not None:
+        out["line_of_sight"] = (
+            xy,
+            np.asarray(world.line_of_sight, dtype=bool),
+            {
+                "long_name": "line of sight from the base antenna to the cell's antenna",
+                **bool_flag_attrs("nlos", "los"),
+            },
+        )
+    return out
 
 
 def _online_attrs(sc: Scenario, learner: OnlineLearner | None) -> dict[str, Any]:

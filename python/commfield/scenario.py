@@ -6,13 +6,15 @@ A :class:`Scenario` is a frozen tree of dataclasses, one per TOML section::
     strategy = "aware"       # planner: "aware" or "oblivious" (or a registered one)
 
     [workspace]  size, cell, origin
-    [channel]    K_PL, n_PL, zeta2, beta, omega2, base, base_height, threshold
-    [learning]   method, sample_fraction
+    [channel]    kind, map, map_floor, K_PL, n_PL, zeta2, beta, omega2, base,
+                 base_height, threshold
+    [obstacles]  kind, file, variable, shapes, antenna_height
+    [learning]   method, sample_fraction, n_samples, channel_learning, online_*
     [sensing]    alpha, dmax, P0
     [controller] kappa1, kappa2, rho, eps1, Pbar, varsigma, speed_limit, arrive_tol,
                  switching, wait_distance, wait_check, stall_window, stall_distance,
                  max_wait
-    [robots]     start
+    [robots]     start, footprint
     [field]      kind, seed, n_bumps, amplitude, width_min, width_max, mean, variance,
                  length, path
     [links]      kind, radius, K, n, sigma, threshold
@@ -42,6 +44,37 @@ positions, the field s, the robot-robot links, the seed). Those choices, and why
 - Robot-robot links: fading with the channel's own path loss and shadowing spread.
 - seed = 36: a realisation like the paper's Fig. 4 (the fusion center's patch, a
   second patch far right, robot 2 starting outside C).
+
+A real place as the true channel
+--------------------------------
+``channel.kind = "map"`` takes the true channel from a radio map file
+(:mod:`commfield.radiomap`; the format is that of ``examples/environments/README.md``)
+named by ``channel.map``: a path (relative to the scenario file's directory when the
+scenario is read from a file, else to the working directory) or ``commfield:NAME`` for a
+map shipped with commfield (``commfield:city.nc``, ``commfield:city2.nc``). The map is
+then the truth of the mission: the SNR of each cell is the map's (the simulated channel's
+``K_PL`` ... ``omega2`` are unused), the threshold is still ``channel.threshold``, and
+cells no ray reached take the floor of ``channel.map_floor``. The map's grid is the
+workspace; no resampling is done. What the map knows fills the keys left at their
+defaults, and a key given a value of its own must agree with the map (else a ValueError
+names both):
+
+- ``workspace.size``, ``cell``, ``origin``: the map's grid (its cell centres ``x``, ``y``);
+- ``channel.base``, ``channel.base_height``: the attributes ``base_x``, ``base_y``,
+  ``base_height`` when the map has them;
+- ``obstacles.antenna_height``: the attribute ``rx_height`` when the map has it.
+
+A key counts as given when its value differs from its default. :meth:`Scenario.replace`
+(and ``--set``) resets those keys to their defaults when it changes ``channel.map`` or
+``channel.kind`` without setting them, so that they follow the new map.
+
+Obstacles (``[obstacles]``) are read from the map (``obstacle_height``), a raster file, or
+rectangles and polygons with heights (:meth:`commfield.Obstacles.from_shapes`); with
+obstacles, the learning samples come from free cells only, no robot may start in an
+obstacle cell and the base may not stand over one. ``robots.footprint`` is stored for the
+motion among obstacles. The keys of this layer are written by :meth:`Scenario.to_toml`
+only when they differ from their defaults, so that a scenario that does not use them
+reads as before.
 
 Seeds
 -----
@@ -78,6 +111,7 @@ __all__ = [
     "FieldSection",
     "LearningSection",
     "LinksSection",
+    "ObstaclesSection",
     "RobotsSection",
     "RunSection",
     "Scenario",
@@ -103,14 +137,18 @@ def _param(
     lt: float | None = None,
     le: float | None = None,
     choices: tuple[str, ...] | None = None,
+    hidden: bool = False,
 ) -> Any:
     """A scenario parameter: default, one-line doc, unit and the allowed values.
 
     ``kind`` is one of ``float``, ``int``, ``str``, ``bool``, ``xy`` (an (x, y) pair of
-    floats) or ``xy_list`` (a non-empty list of pairs); the bounds apply to numbers and
-    to each coordinate of pairs.
+    floats), ``xy_list`` (a non-empty list of pairs), ``float_or`` (a number or one of
+    ``choices``) or ``shapes`` (a list of obstacle tables); the bounds apply to numbers
+    and to each coordinate of pairs. A ``hidden`` key is written by
+    :meth:`Scenario.to_toml` only when it differs from its default.
     """
     meta = {
+        "hidden": hidden,
         "doc": doc,
         "unit": unit,
         "kind": kind,
@@ -132,7 +170,17 @@ def _range_text(meta: dict[str, Any]) -> str:
         "bool": "true or false",
         "xy": "an [x, y] pair of numbers",
         "xy_list": "a list of [x, y] pairs",
+        "float_or": "a number",
+        "shapes": "a list of tables {rect = [x0, y0, x1, y1], height = h} or "
+        "{polygon = [[x, y], ...], height = h} (m)",
     }[kind]
+    if kind == "float_or":
+        return (
+            noun
+            + (f", in {meta['unit']}" if meta["unit"] else "")
+            + ", or "
+            + ", ".join(repr(c) for c in meta["choices"])
+        )
     if meta["choices"] is not None:
         return "one of " + ", ".join(repr(c) for c in meta["choices"])
     conds = []
@@ -210,11 +258,40 @@ def _coerce(path: str, value: Any, meta: dict[str, Any]) -> Any:
         return value
     if kind == "xy":
         return _as_pair(path, value, value, meta)
+    if kind == "float_or":
+        if isinstance(value, str):
+            if value not in meta["choices"]:
+                raise _bad(path, value, meta)
+            return value
+        return _as_float(path, value, value, meta)
+    if kind == "shapes":
+        return _as_shapes(path, value, meta)
     if kind == "xy_list":
         if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) == 0:
             raise _bad(path, value, meta, "not a non-empty list")
         return tuple(_as_pair(path, value, p, meta) for p in value)
     raise AssertionError(kind)  # pragma: no cover
+
+
+def _as_shapes(path: str, value: Any, meta: dict[str, Any]) -> tuple[dict[str, Any], ...]:
+    """Obstacle shapes: each table's keys and numbers checked (the cells they cover are
+    checked against the grid when the world is built)."""
+    from .obstacles import _shape_cells
+
+    if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__len__"):
+        raise _bad(path, value, meta, "not a list of tables")
+    out = []
+    for k, shape in enumerate(value):
+        try:
+            _shape_cells(shape, k, np.zeros((0, 2)))
+        except ValueError as err:
+            raise ValueError(
+                f"scenario key '{path}' = {_plain(value)!r} is not allowed ({err}); allowed: "
+                f"{_range_text(meta)}"
+            ) from None
+        kind = "rect" if "rect" in shape else "polygon"
+        out.append({kind: _plain(shape[kind]), "height": float(shape["height"])})
+    return tuple(out)
 
 
 def _as_pair(path: str, raw: Any, v: Any, meta: dict[str, Any]) -> tuple[float, float]:
@@ -261,8 +338,10 @@ class _Section:
 
 
 def _plain(v: Any) -> Any:
-    if isinstance(v, tuple):
+    if isinstance(v, (tuple, list)):
         return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
     return v
 
 
@@ -287,6 +366,32 @@ class ChannelSection(_Section):
     """The true channel to the fusion center (paper Sec. II-A, IV) and the packet threshold."""
 
     _name: ClassVar[str] = "channel"
+    kind: str = _param(
+        "simulated",
+        "'simulated' (path loss + shadowing + multipath, the keys below) or 'map' (the SNR of "
+        "a radio map file, channel.map; its grid is the workspace)",
+        kind="str",
+        choices=("simulated", "map"),
+        hidden=True,
+    )
+    map: str = _param(
+        "",
+        "map: a NetCDF channel map (snr_db, or path_gain_db with tx_power_dbm and noise_dbm; "
+        "on cell centres x, y), relative to the TOML file, or commfield:NAME for a shipped "
+        "one (commfield:city.nc)",
+        kind="str",
+        hidden=True,
+    )
+    map_floor: float | str = _param(
+        "file",
+        "map: SNR of the cells no ray reached; 'file': the values the map holds there, and "
+        "its floor_db for NaN/-inf cells; a number: that SNR wherever traced = 0 or the "
+        "value is not finite",
+        "dB",
+        kind="float_or",
+        choices=("file",),
+        hidden=True,
+    )
     K_PL: float = _param(60.0, "path-loss intercept K_PL", "dB")
     n_PL: float = _param(2.0, "path-loss exponent n_PL", "", gt=0)
     zeta2: float = _param(20.0, "shadowing variance zeta^2", "dB^2", gt=0)
@@ -295,6 +400,50 @@ class ChannelSection(_Section):
     base: tuple[float, float] = _param((10.0, 10.0), "fusion-center position q_b", "m", kind="xy")
     base_height: float = _param(0.5, "fusion-center antenna height", "m", gt=0)
     threshold: float = _param(25.0, "packet-drop threshold Upsilon_TH (Eq. 2)", "dB")
+
+
+@dataclass(frozen=True)
+class ObstaclesSection(_Section):
+    """Obstacles on the workspace: per-cell heights from the map, a raster or shapes."""
+
+    _name: ClassVar[str] = "obstacles"
+    kind: str = _param(
+        "auto",
+        "'auto': 'file' if obstacles.file is set, else 'shapes' if obstacles.shapes is, else "
+        "'map' if channel.kind = 'map' and the map has obstacle_height, else 'none'; 'none', "
+        "'map' (the map's obstacle_height), 'file' (a raster) or 'shapes'",
+        kind="str",
+        choices=("auto", "none", "map", "file", "shapes"),
+        hidden=True,
+    )
+    file: str = _param(
+        "",
+        "file: a NetCDF or GeoTIFF raster of obstacle heights (m) on the workspace's cell "
+        "centres x, y; relative to the TOML file",
+        kind="str",
+        hidden=True,
+    )
+    variable: str = _param(
+        "",
+        "file: the NetCDF variable of the heights; '' = obstacle_height, height or heights",
+        kind="str",
+        hidden=True,
+    )
+    shapes: tuple[dict[str, Any], ...] = _param(
+        (),
+        "shapes: [{rect = [x0, y0, x1, y1], height = h}, {polygon = [[x, y], ...], height = "
+        "h}, ...]; a cell is in a shape when its centre is; the higher top wins",
+        "m",
+        kind="shapes",
+        hidden=True,
+    )
+    antenna_height: float = _param(
+        1.5,
+        "the robots' antenna height above the ground (a map's rx_height when left default)",
+        "m",
+        gt=0,
+        hidden=True,
+    )
 
 
 @dataclass(frozen=True)
@@ -311,6 +460,14 @@ class LearningSection(_Section):
     )
     sample_fraction: float = _param(
         0.005, "share of the cells sampled before the mission (paper: 0.5 %)", "", gt=0, le=1
+    )
+    n_samples: int = _param(
+        0,
+        "number of cells sampled before the mission; 0: sample_fraction decides (with "
+        "obstacles, both count free cells only: samples come from free cells)",
+        kind="int",
+        ge=0,
+        hidden=True,
     )
     channel_learning: str = _param(
         "initial",
@@ -430,6 +587,13 @@ class RobotsSection(_Section):
         "m",
         kind="xy_list",
     )
+    footprint: float = _param(
+        0.0,
+        "radius of a robot's body (stored with the scenario for the motion among obstacles)",
+        "m",
+        ge=0,
+        hidden=True,
+    )
 
 
 @dataclass(frozen=True)
@@ -506,6 +670,7 @@ class RunSection(_Section):
 _SECTIONS: tuple[tuple[str, type[_Section]], ...] = (
     ("workspace", Workspace),
     ("channel", ChannelSection),
+    ("obstacles", ObstaclesSection),
     ("learning", LearningSection),
     ("sensing", SensingSection),
     ("controller", ControllerSection),
@@ -558,6 +723,7 @@ class Scenario:
     strategy: str = "aware"
     workspace: Workspace = _field(default_factory=Workspace)
     channel: ChannelSection = _field(default_factory=ChannelSection)
+    obstacles: ObstaclesSection = _field(default_factory=ObstaclesSection)
     learning: LearningSection = _field(default_factory=LearningSection)
     sensing: SensingSection = _field(default_factory=SensingSection)
     controller: ControllerSection = _field(default_factory=ControllerSection)
@@ -579,7 +745,115 @@ class Scenario:
                 raise ValueError(
                     f"scenario key '{name}' must be a {typ.__name__} or a table, got {sec!r}"
                 )
+        if self.channel.kind == "map":
+            self._take_from_map()
+        self._check_obstacles()
         self._check_consistency()
+
+    def map_header(self) -> Any:
+        """The :class:`commfield.radiomap.MapHeader` of ``channel.map`` (None when
+        ``channel.kind`` is not ``"map"``)."""
+        if self.channel.kind != "map":
+            return None
+        from .radiomap import map_header, resolve_map_path
+
+        if not self.channel.map:
+            raise ValueError(
+                "scenario key 'channel.map' is empty; allowed: a NetCDF channel map path or "
+                "commfield:NAME (needed by channel.kind = 'map')"
+            )
+        return map_header(resolve_map_path(self.channel.map))
+
+    def _take_from_map(self) -> None:
+        """Fill the keys the map knows (left at their defaults) and check the others."""
+        h = self.map_header()
+        g = h.grid
+        self._fill(
+            "workspace",
+            {"size": tuple(g.size), "cell": g.cell, "origin": tuple(g.origin)},
+            f"the map's grid ({self.channel.map})",
+        )
+        known: dict[str, Any] = {}
+        if h.base is not None:
+            known["base"] = h.base
+        if h.base_height is not None:
+            known["base_height"] = h.base_height
+        self._fill("channel", known, f"the map's attributes ({self.channel.map})")
+        if h.rx_height is not None:
+            self._fill(
+                "obstacles",
+                {"antenna_height": h.rx_height},
+                f"the map's rx_height ({self.channel.map})",
+            )
+        if self.learning.method == "truth":
+            raise ValueError(
+                "scenario key 'learning.method' = 'truth' is not allowed with channel.kind = "
+                "'map' (a map has no true channel parameters); allowed: 'mle', 'wls'"
+            )
+
+    def _fill(self, name: str, known: dict[str, Any], what: str) -> None:
+        """Set section ``name``'s keys of ``known`` left at their defaults; a key given its
+        own value must agree (to 1e-9, relative)."""
+        import dataclasses
+
+        sec = getattr(self, name)
+        defaults = {f.name: f.default for f in fields(sec)}
+        change = {}
+        for key, want in known.items():
+            have = getattr(sec, key)
+            if have == defaults[key]:
+                change[key] = want
+            elif not np.allclose(have, want, rtol=1e-9, atol=1e-9):
+                raise ValueError(
+                    f"scenario key '{name}.{key}' = {_plain(have)!r} does not match {what}: "
+                    f"{_plain(want)!r}; allowed: that value, or leave the key out (its "
+                    "default) to take it from the map"
+                )
+        if change:
+            object.__setattr__(self, name, dataclasses.replace(sec, **change))
+
+    def obstacles_source(self) -> str:
+        """Where the obstacles come from: ``"none"``, ``"map"``, ``"file"`` or ``"shapes"``
+        (``obstacles.kind``, with ``"auto"`` resolved)."""
+        ob = self.obstacles
+        if ob.kind != "auto":
+            return ob.kind
+        if ob.file:
+            return "file"
+        if ob.shapes:
+            return "shapes"
+        if self.channel.kind == "map" and self.map_header().has_obstacles:
+            return "map"
+        return "none"
+
+    def _check_obstacles(self) -> None:
+        ob = self.obstacles
+        if ob.kind == "auto" and ob.file and ob.shapes:
+            raise ValueError(
+                "scenario keys 'obstacles.file' and 'obstacles.shapes' are both set; allowed: "
+                "one of them, or obstacles.kind naming the one to use"
+            )
+        if ob.kind == "file" and not ob.file:
+            raise ValueError(
+                "scenario key 'obstacles.file' is empty; allowed: a NetCDF or GeoTIFF raster "
+                "path (needed by obstacles.kind = 'file')"
+            )
+        if ob.kind == "shapes" and not ob.shapes:
+            raise ValueError(
+                "scenario key 'obstacles.shapes' is empty; allowed: a list of rect/polygon "
+                "tables with heights (needed by obstacles.kind = 'shapes')"
+            )
+        if ob.kind == "map":
+            if self.channel.kind != "map":
+                raise ValueError(
+                    "scenario key 'obstacles.kind' = 'map' needs channel.kind = 'map'; allowed "
+                    "with a simulated channel: 'auto', 'none', 'file', 'shapes'"
+                )
+            if not self.map_header().has_obstacles:
+                raise ValueError(
+                    f"scenario key 'obstacles.kind' = 'map': the map {self.channel.map!r} has "
+                    "no obstacle_height; allowed: 'none', 'file', 'shapes'"
+                )
 
     def _check_consistency(self) -> None:
         """The rules that tie keys together (whole cells, robots inside the workspace, T a
@@ -650,14 +924,32 @@ class Scenario:
         for k, v in d.items():
             if k in _SECTION_TYPES:
                 v = dict(v) if isinstance(v, dict) else v
-                if k == "field" and isinstance(v, dict) and base_dir is not None:
-                    p = v.get("path")
-                    if isinstance(p, str) and p and not os.path.isabs(p):
-                        v["path"] = str(Path(base_dir) / p)
+                if isinstance(v, dict) and base_dir is not None:
+                    _resolve_relative(v, _RELATIVE_PATHS.get(k, ()), base_dir)
                 kw[k] = _SECTION_TYPES[k]._from_dict(v)
             else:
                 kw[k] = v
         return cls(**kw)
+
+    @classmethod
+    def city(cls) -> Scenario:
+        """Two robots on the shipped ray-traced city block (``commfield:city.nc``).
+
+        The map is the true channel (Sionna RT's Munich, 200 m x 200 m at 1 m cells, base
+        10 m up in a street at (-50, 10)), its buildings are the obstacles, 200 learning
+        samples come from the free cells; robot 1 starts in the base's street, robot 2 in
+        a shadowed street south-east of it, outside the connected region.
+        """
+        return cls.from_dict(
+            {
+                "seed": 1,
+                "channel": {"kind": "map", "map": "commfield:city.nc"},
+                "obstacles": {"kind": "map"},
+                "learning": {"n_samples": 200},
+                "robots": {"start": [[-45.5, 10.5], [-27.5, -37.5]]},
+                "run": {"T": 300.0},
+            }
+        )
 
     @classmethod
     def from_toml(cls, source: str | os.PathLike[str]) -> Scenario:
@@ -703,8 +995,20 @@ class Scenario:
             raise ValueError(f"unknown scenario key '{key}'; allowed: {allowed}")
 
     def replace(self, **changes: Any) -> Scenario:
-        """A copy with values changed by dotted key: ``s.replace(**{"controller.Pbar": 0.1})``."""
+        """A copy with values changed by dotted key: ``s.replace(**{"controller.Pbar": 0.1})``.
+
+        A change of ``channel.map`` or ``channel.kind`` to a map resets the keys the map
+        fills (the workspace, the base, the antenna height) to their defaults unless they
+        are changed too, so that they follow the new map.
+        """
         d = self.to_dict()
+        new_kind = changes.get("channel.kind", self.channel.kind)
+        if new_kind == "map" and ("channel.map" in changes or "channel.kind" in changes):
+            for key in _MAP_FILLED:
+                if key not in changes:
+                    sec, name = key.split(".")
+                    default = _SECTION_TYPES[sec].__dataclass_fields__[name].default
+                    d[sec][name] = _plain(default)
         for key, value in changes.items():
             self._check_key(key)
             parts = key.split(".")
@@ -758,10 +1062,17 @@ class Scenario:
         emit("seed", self.seed, _TOP_META["seed"])
         emit("strategy", self.strategy, _TOP_META["strategy"])
         for name, typ in _SECTIONS:
+            sec = getattr(self, name)
+            shown = [
+                f
+                for f in fields(typ)
+                if not (f.metadata["hidden"] and getattr(sec, f.name) == f.default)
+            ]
+            if not shown:
+                continue
             lines.append("")
             lines.append(f"[{name}]")
-            sec = getattr(self, name)
-            for f in fields(typ):
+            for f in shown:
                 emit(f.name, getattr(sec, f.name), dict(f.metadata))
         return "\n".join(lines) + "\n"
 
@@ -811,6 +1122,32 @@ class Scenario:
                     (f"{name}.{f.name}", toml_value(default), f.metadata["unit"], f.metadata["doc"])
                 )
         return rows
+
+
+#: Keys a map fills when left at their defaults (see the module docstring).
+_MAP_FILLED = (
+    "workspace.size",
+    "workspace.cell",
+    "workspace.origin",
+    "channel.base",
+    "channel.base_height",
+    "obstacles.antenna_height",
+)
+#: Path keys of each section that a scenario file resolves against its directory.
+_RELATIVE_PATHS = {"field": ("path",), "channel": ("map",), "obstacles": ("file",)}
+
+
+def _resolve_relative(
+    section: dict[str, Any], keys: tuple[str, ...], base_dir: str | os.PathLike[str]
+) -> None:
+    """Make the relative paths among ``keys`` of a section's table relative to ``base_dir``
+    (``commfield:NAME`` names a shipped map and stays as it is)."""
+    from .radiomap import SHIPPED_PREFIX
+
+    for key in keys:
+        p = section.get(key)
+        if isinstance(p, str) and p and not p.startswith(SHIPPED_PREFIX) and not os.path.isabs(p):
+            section[key] = str(Path(base_dir) / p)
 
 
 _BUDGET_NOTE = (

@@ -113,8 +113,15 @@ def _toml_string(s: str) -> str:
     return "".join(out)
 
 
+def _toml_key(k: str) -> str:
+    """A TOML key: bare when it is only letters, digits, ``_`` and ``-``, else quoted."""
+    bare = k and all(c.isascii() and (c.isalnum() or c in "_-") for c in k)
+    return k if bare else _toml_string(k)
+
+
 def toml_value(v: Any) -> str:
-    """One value as TOML: a bool, int, float (always with a point or exponent), str or list.
+    """One value as TOML: a bool, int, float (always with a point or exponent), str, list or
+    table (an inline table, ``{key = value, ...}``; keys quoted unless bare).
 
     Raises
     ------
@@ -132,4 +139,7 @@ def toml_value(v: Any) -> str:
         return _toml_string(v)
     if isinstance(v, (tuple, list)):
         return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        items = (f"{_toml_key(str(k))} = {toml_value(x)}" for k, x in v.items())
+        return "{" + ", ".join(items) + "}"
     raise ValueError(f"cannot write {v!r} as TOML")

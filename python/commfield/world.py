@@ -2,14 +2,19 @@
 
 :func:`build_world` turns a :class:`~commfield.scenario.Scenario` into:
 
-1. the grid and the true channel (:func:`commfield.simulate_channel`, seed child
-   ``"channel"``);
-2. the learning samples (``learning.sample_fraction`` of the cells, child ``"samples"``)
-   and the fitted :class:`~commfield.ChannelModel` (``learning.method``; a warning of the
+1. the grid and the true channel: simulated (:func:`commfield.simulate_channel`, seed
+   child ``"channel"``) or, with ``channel.kind = "map"``, a radio map's SNR
+   (:class:`commfield.radiomap.MapChannel`; the map's grid is the workspace);
+2. the obstacles (:class:`commfield.Obstacles`, or None): from the map, a raster file or
+   the scenario's shapes (``[obstacles]``); the base must not stand over one, nor a robot
+   start in one, and the line of sight from the base antenna to every cell;
+3. the learning samples (``learning.sample_fraction`` or ``learning.n_samples`` of the
+   cells, of the free cells only when there are obstacles; child ``"samples"``) and the
+   fitted :class:`~commfield.ChannelModel` (``learning.method``; a warning of the
    fit, e.g. :class:`~commfield.BoundWarning` with the paper's omega2 = 0, is recorded in
    the ``fit_warnings`` attribute instead of being raised);
-3. the predicted lambda-bar and its gradient at every cell (Eq. 7);
-4. the field s(q) (:func:`commfield.fields.make_field`, child ``"field"``).
+4. the predicted lambda-bar and its gradient at every cell (Eq. 7);
+5. the field s(q) (:func:`commfield.fields.make_field`, child ``"field"``).
 
 :func:`mission_config` maps the scenario onto the compiled kernel's ``MissionConfig``
 (child ``"mission"`` seeds its noise and links). Runs whose scenarios have equal
@@ -30,6 +35,8 @@ from .channel import ChannelParams, ChannelTruth, simulate_channel
 from .fields import make_field
 from .grid import Grid
 from .model import ChannelModel
+from .obstacles import Obstacles
+from .radiomap import MapChannel, read_map, resolve_map_path, sample_cells
 from .scenario import Scenario
 
 __all__ = ["World", "build_world", "check_world", "compiled_kernel", "mission_config", "world_key"]
@@ -41,7 +48,7 @@ class World:
 
     scenario: Scenario
     grid: Grid
-    truth: ChannelTruth
+    truth: ChannelTruth | MapChannel
     samples: NDArray[np.float64]
     sample_snr_db: NDArray[np.float64]
     model: ChannelModel
@@ -50,6 +57,12 @@ class World:
     field: NDArray[np.float64]
     fit_warnings: list[str]
     field_source: str
+    #: The obstacles (None without): heights on the grid and the robots' antenna height.
+    obstacles: Obstacles | None = None
+    #: Line of sight from the base antenna to each cell's antenna (None without obstacles).
+    line_of_sight: NDArray[np.bool_] | None = None
+    #: Where the obstacles came from: "none", "map", "file" or "shapes".
+    obstacles_source: str = "none"
 
 
 def build_world(scenario: Scenario, field: Any = None) -> World:
@@ -64,10 +77,22 @@ def build_world(scenario: Scenario, field: Any = None) -> World:
     grid = Grid(size=sc.workspace.size, cell=sc.workspace.cell, origin=sc.workspace.origin)
     ch = sc.channel
     params = ChannelParams(ch.K_PL, ch.n_PL, ch.zeta2, ch.beta, ch.omega2)
-    truth = simulate_channel(
-        grid, params, ch.base, ch.base_height, seed=np.random.default_rng(seeds["channel"])
-    )
-    X, y = truth.sample(sc.learning.sample_fraction, seed=np.random.default_rng(seeds["samples"]))
+    heights: Any = None
+    truth: ChannelTruth | MapChannel
+    if ch.kind == "map":
+        truth, heights = _map_truth(sc, grid)
+    else:
+        truth = simulate_channel(
+            grid, params, ch.base, ch.base_height, seed=np.random.default_rng(seeds["channel"])
+        )
+    source = sc.obstacles_source()
+    obstacles = _obstacles(sc, grid, source, heights)
+    los = None
+    if obstacles is not None:
+        _check_free(sc, obstacles)
+        frequency = sc.map_header().frequency if ch.kind == "map" else None
+        los = obstacles.geometry(ch.base, ch.base_height, frequency or 2.4e9).los
+    X, y = _samples(sc, truth, obstacles, np.random.default_rng(seeds["samples"]))
     model, fit_warnings = _fit(sc, params, X, y)
     lam, grad = model.connectivity_grid(grid, ch.threshold, return_grad=True)
     lam = np.ascontiguousarray(np.clip(lam, 0.0, 1.0))
@@ -85,7 +110,91 @@ def build_world(scenario: Scenario, field: Any = None) -> World:
         field=s,
         fit_warnings=fit_warnings,
         field_source="scenario" if field is None else "array",
+        obstacles=obstacles,
+        line_of_sight=los,
+        obstacles_source=source,
     )
+
+
+def _map_truth(sc: Scenario, grid: Grid) -> tuple[MapChannel, Any]:
+    """The map's SNR as the true channel, and its obstacle heights (None if it has none)."""
+    ch = sc.channel
+    path = resolve_map_path(ch.map)
+    rmap = read_map(path, ch.map_floor)
+    if rmap.header.grid != grid:  # the scenario took the map's grid; a changed file differs
+        raise ValueError(
+            f"the channel map {ch.map!r} is on {rmap.header.grid}, the scenario's workspace "
+            f"is {grid}; rebuild the scenario from the file"
+        )
+    truth = MapChannel(
+        grid,
+        rmap.snr_db,
+        ch.base,
+        ch.base_height,
+        ch.map,
+        path,
+        rmap.floored,
+        rmap.floor_db,
+    )
+    return truth, rmap.obstacle_height
+
+
+def _obstacles(sc: Scenario, grid: Grid, source: str, heights: Any) -> Obstacles | None:
+    """The scenario's obstacles (``obstacles_source``), checked, or None."""
+    ob = sc.obstacles
+    h = ob.antenna_height
+    if source == "none":
+        return None
+    if source == "map":
+        try:
+            return Obstacles(grid, heights, h)
+        except ValueError as err:
+            raise ValueError(f"channel map {sc.channel.map!r}: obstacle_height: {err}") from None
+    if source == "file":
+        path = resolve_map_path(ob.file, key="obstacles.file")
+        return Obstacles.from_raster(path, grid, variable=ob.variable or None, antenna_height=h)
+    try:
+        return Obstacles.from_shapes(grid, list(ob.shapes), h)
+    except ValueError as err:
+        raise ValueError(f"scenario key 'obstacles.shapes': {err}") from None
+
+
+def _check_free(sc: Scenario, obstacles: Obstacles) -> None:
+    """The base over a free cell (or outside W), every robot starting in a free cell."""
+    try:
+        obstacles.check_base(sc.channel.base)
+    except ValueError as err:
+        raise ValueError(f"scenario key 'channel.base': {err}") from None
+    starts = np.array(sc.robots.start, dtype=np.float64).reshape(-1, 2)
+    ij = obstacles.grid.cell_of(starts)
+    tops = obstacles.heights[ij[:, 0], ij[:, 1]]
+    for k in np.flatnonzero(tops > 0.0):
+        i, j = (int(v) for v in ij[k])
+        raise ValueError(
+            f"scenario key 'robots.start': robot {k} at ({starts[k, 0]:g}, {starts[k, 1]:g}) "
+            f"starts in obstacle cell ({i}, {j}) of height {float(tops[k]):g} m; allowed: a "
+            "free cell (height 0)"
+        )
+
+
+def _samples(
+    sc: Scenario,
+    truth: ChannelTruth | MapChannel,
+    obstacles: Obstacles | None,
+    rng: np.random.Generator,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The learning samples: ``n_samples`` or ``sample_fraction`` of the (free) cells."""
+    ln = sc.learning
+    n = ln.n_samples if ln.n_samples > 0 else None
+    fraction = None if n is not None else ln.sample_fraction
+    if obstacles is None and isinstance(truth, ChannelTruth):
+        # The paper's path, unchanged draw for draw.
+        return truth.sample(fraction, n=n, seed=rng)
+    allowed = np.ones(truth.grid.shape, dtype=bool) if obstacles is None else obstacles.free
+    try:
+        return sample_cells(truth.grid, truth.snr_db, allowed, fraction=fraction, n=n, seed=rng)
+    except ValueError as err:
+        raise ValueError(f"scenario key 'learning.n_samples' = {ln.n_samples}: {err}") from None
 
 
 def _fit(
@@ -103,7 +212,7 @@ def _fit(
     return model, [f"{w.category.__name__}: {w.message}" for w in caught]
 
 
-_WORLD_KEYS = ("seed", "workspace", "channel", "learning", "field")
+_WORLD_KEYS = ("seed", "workspace", "channel", "obstacles", "learning", "field")
 # Learning keys that act during the mission, not on the world it starts from.
 _MISSION_LEARNING_KEYS = (
     "channel_learning",

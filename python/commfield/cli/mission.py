@@ -78,11 +78,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_scenario(args: argparse.Namespace) -> int:
-    """``commfield scenario``: print the paper's scenario or the parameter reference."""
+    """``commfield scenario``: print a preset scenario (paper, city) or the parameter reference."""
     from ..scenario import Scenario, docs_table
 
     if args.what == "paper":
         sys.stdout.write(Scenario.paper().to_toml())
+    elif args.what == "city":
+        sys.stdout.write(Scenario.city().to_toml())
     else:
         sys.stdout.write(docs_table())
     return 0
@@ -139,7 +141,9 @@ def add_parsers(subparsers: Any) -> None:
         "scenario",
         help="print a scenario or the parameter reference",
         description="`paper`: the paper's scenario as TOML (edit it and pass it to `commfield "
-        "run`); `docs`: every key with its unit and default.",
+        "run`); `city`: two robots on the shipped ray-traced city block (the map "
+        "commfield:city.nc is the true channel, its buildings the obstacles); `docs`: every "
+        "key with its unit and default.",
     )
-    p.add_argument("what", choices=("paper", "docs"))
+    p.add_argument("what", choices=("paper", "city", "docs"))
     p.set_defaults(func=cmd_scenario)
