@@ -23,6 +23,14 @@ there, ``floor_db``); a non-finite value (NaN, -inf) takes the file's floor, ``f
 when the file has none. With a number, every cell with ``traced == 0`` or a non-finite
 value takes that SNR (dB). Either way the result is finite everywhere.
 
+**Resampling.** By default the map's grid is the workspace. :func:`resample_map` puts a
+map on another grid inside the map's extent (``channel.map_resample``): ``"nearest"``
+takes, for each workspace cell, the map cell that contains its centre (a centre on a
+boundary between two map cells takes the cell above or to the right); ``"linear"`` is
+bilinear between the map's cell centres (:meth:`xarray.DataArray.interp`, that is
+:func:`scipy.interpolate.interpn`), constant beyond the outermost centres. Obstacle heights
+and the floored cells are always taken by ``"nearest"``: a building keeps its sharp edge.
+
 Shipped maps are named ``commfield:NAME`` (``commfield:city.nc``, ``commfield:city2.nc``):
 they live in the package's ``data`` directory, so an installed commfield finds them.
 """
@@ -50,6 +58,7 @@ __all__ = [
     "data_dir",
     "map_header",
     "read_map",
+    "resample_map",
     "resolve_map_path",
     "sample_cells",
     "shipped_maps",
@@ -279,6 +288,53 @@ def read_map(path: str | os.PathLike[str], floor: float | str = "file") -> Radio
     header = map_header(path)
     out: RadioMap = _open(Path(path), lambda ds, p: _read_values(ds, p, header, floor))
     return out
+
+
+def check_inside(header: MapHeader, grid: Grid) -> None:
+    """Raise ValueError unless ``grid`` lies inside the map's extent (for resampling)."""
+    gx0, gx1, gy0, gy1 = grid.extent
+    mx0, mx1, my0, my1 = header.grid.extent
+    tol = 1e-9 * max(1.0, abs(mx0), abs(mx1), abs(my0), abs(my1))
+    if gx0 < mx0 - tol or gx1 > mx1 + tol or gy0 < my0 - tol or gy1 > my1 + tol:
+        raise ValueError(
+            f"the workspace x {gx0:g}..{gx1:g}, y {gy0:g}..{gy1:g} m does not lie inside the "
+            f"channel map {str(header.path)!r} (x {mx0:g}..{mx1:g}, y {my0:g}..{my1:g} m); "
+            "allowed: a workspace (size, cell, origin) within the map's extent"
+        )
+
+
+def resample_map(rmap: RadioMap, grid: Grid, method: str) -> RadioMap:
+    """The map on ``grid`` (inside the map's extent) by ``"nearest"`` or ``"linear"``.
+
+    See the module docstring. The header keeps the file's grid; the arrays have
+    ``grid.shape``.
+    """
+    import xarray as xr
+
+    if method not in ("nearest", "linear"):
+        raise ValueError(f"method must be 'nearest' or 'linear', got {method!r}")
+    src = rmap.header.grid
+    check_inside(rmap.header, grid)
+    ix = np.clip(
+        np.floor((grid.x() - src.origin[0]) / src.cell).astype(np.int64), 0, src.shape[0] - 1
+    )
+    iy = np.clip(
+        np.floor((grid.y() - src.origin[1]) / src.cell).astype(np.int64), 0, src.shape[1] - 1
+    )
+
+    def nearest(a: NDArray[Any]) -> NDArray[Any]:
+        return np.ascontiguousarray(a[np.ix_(ix, iy)])
+
+    if method == "nearest":
+        snr = nearest(rmap.snr_db)
+    else:
+        xs, ys = src.x(), src.y()
+        da = xr.DataArray(rmap.snr_db, coords={"x": xs, "y": ys}, dims=("x", "y"))
+        xq = np.clip(grid.x(), xs[0], xs[-1])
+        yq = np.clip(grid.y(), ys[0], ys[-1])
+        snr = np.ascontiguousarray(da.interp(x=xq, y=yq, method="linear").values, dtype=np.float64)
+    heights = None if rmap.obstacle_height is None else nearest(rmap.obstacle_height)
+    return RadioMap(rmap.header, snr, heights, nearest(rmap.floored), rmap.floor_db)
 
 
 def _open(p: Path, fn: Callable[[Any, Path], Any]) -> Any:

@@ -6,7 +6,7 @@ A :class:`Scenario` is a frozen tree of dataclasses, one per TOML section::
     strategy = "aware"       # planner: "aware" or "oblivious" (or a registered one)
 
     [workspace]  size, cell, origin
-    [channel]    kind, map, map_floor, K_PL, n_PL, zeta2, beta, omega2, base,
+    [channel]    kind, map, map_floor, map_resample, K_PL, n_PL, zeta2, beta, omega2, base,
                  base_height, threshold
     [obstacles]  kind, file, variable, shapes, antenna_height
     [learning]   method, sample_fraction, n_samples, channel_learning, online_*
@@ -55,11 +55,14 @@ map shipped with commfield (``commfield:city.nc``, ``commfield:city2.nc``). The 
 then the truth of the mission: the SNR of each cell is the map's (the simulated channel's
 ``K_PL`` ... ``omega2`` are unused), the threshold is still ``channel.threshold``, and
 cells no ray reached take the floor of ``channel.map_floor``. The map's grid is the
-workspace; no resampling is done. What the map knows fills the keys left at their
-defaults, and a key given a value of its own must agree with the map (else a ValueError
-names both):
+workspace, unless ``channel.map_resample`` is ``"nearest"`` or ``"linear"``: then the
+workspace is the scenario's, inside the map's extent, and the map is put on its cells
+(:func:`commfield.radiomap.resample_map` states the methods). What the map knows fills the
+keys left at their defaults, and a key given a value of its own must agree with the map
+(else a ValueError names both):
 
-- ``workspace.size``, ``cell``, ``origin``: the map's grid (its cell centres ``x``, ``y``);
+- ``workspace.size``, ``cell``, ``origin``: the map's grid (its cell centres ``x``, ``y``),
+  without resampling;
 - ``channel.base``, ``channel.base_height``: the attributes ``base_x``, ``base_y``,
   ``base_height`` when the map has them;
 - ``obstacles.antenna_height``: the attribute ``rx_height`` when the map has it.
@@ -390,6 +393,14 @@ class ChannelSection(_Section):
         "dB",
         kind="float_or",
         choices=("file",),
+        hidden=True,
+    )
+    map_resample: str = _param(
+        "none",
+        "map: 'none' (the map's grid is the workspace) or 'nearest'/'linear' (the map put on "
+        "the workspace's cells, which must lie inside the map; heights always nearest)",
+        kind="str",
+        choices=("none", "nearest", "linear"),
         hidden=True,
     )
     K_PL: float = _param(60.0, "path-loss intercept K_PL", "dB")
@@ -768,11 +779,24 @@ class Scenario:
         """Fill the keys the map knows (left at their defaults) and check the others."""
         h = self.map_header()
         g = h.grid
-        self._fill(
-            "workspace",
-            {"size": tuple(g.size), "cell": g.cell, "origin": tuple(g.origin)},
-            f"the map's grid ({self.channel.map})",
-        )
+        if self.channel.map_resample == "none":
+            self._fill(
+                "workspace",
+                {"size": tuple(g.size), "cell": g.cell, "origin": tuple(g.origin)},
+                f"the map's grid ({self.channel.map})",
+            )
+        else:
+            from .grid import Grid
+            from .radiomap import check_inside
+
+            ws = self.workspace
+            try:
+                check_inside(h, Grid(size=ws.size, cell=ws.cell, origin=ws.origin))
+            except ValueError as err:
+                raise ValueError(
+                    f"scenario keys 'workspace.*' with channel.map_resample = "
+                    f"{self.channel.map_resample!r}: {err}"
+                ) from None
         known: dict[str, Any] = {}
         if h.base is not None:
             known["base"] = h.base
@@ -1003,9 +1027,10 @@ class Scenario:
         """
         d = self.to_dict()
         new_kind = changes.get("channel.kind", self.channel.kind)
+        resample = changes.get("channel.map_resample", self.channel.map_resample)
         if new_kind == "map" and ("channel.map" in changes or "channel.kind" in changes):
             for key in _MAP_FILLED:
-                if key not in changes:
+                if key not in changes and not (resample != "none" and key.startswith("workspace")):
                     sec, name = key.split(".")
                     default = _SECTION_TYPES[sec].__dataclass_fields__[name].default
                     d[sec][name] = _plain(default)

@@ -36,7 +36,7 @@ from .fields import make_field
 from .grid import Grid
 from .model import ChannelModel
 from .obstacles import Obstacles
-from .radiomap import MapChannel, read_map, resolve_map_path, sample_cells
+from .radiomap import MapChannel, read_map, resample_map, resolve_map_path, sample_cells
 from .scenario import Scenario
 
 __all__ = ["World", "build_world", "check_world", "compiled_kernel", "mission_config", "world_key"]
@@ -121,7 +121,9 @@ def _map_truth(sc: Scenario, grid: Grid) -> tuple[MapChannel, Any]:
     ch = sc.channel
     path = resolve_map_path(ch.map)
     rmap = read_map(path, ch.map_floor)
-    if rmap.header.grid != grid:  # the scenario took the map's grid; a changed file differs
+    if ch.map_resample != "none":
+        rmap = resample_map(rmap, grid, ch.map_resample)
+    elif rmap.header.grid != grid:  # the scenario took the map's grid; a changed file differs
         raise ValueError(
             f"the channel map {ch.map!r} is on {rmap.header.grid}, the scenario's workspace "
             f"is {grid}; rebuild the scenario from the file"

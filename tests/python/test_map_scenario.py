@@ -215,6 +215,47 @@ def test_the_floor(tmp_path: Path):
         read_map(bare)
 
 
+# ---------------------------------------------------------------------------- resampling
+def test_resample_linear_matches_scipy(place: Path):
+    from scipy.interpolate import RegularGridInterpolator
+
+    sc = cf.Scenario.from_toml(place).replace(
+        **{"channel.map_resample": "linear", "workspace.cell": 0.5,
+           "workspace.size": [20.0, 12.0], "workspace.origin": [-9.0, 5.0]}
+    )  # fmt: skip
+    assert sc.workspace.cell == 0.5  # the scenario's workspace, not the map's
+    w = build_world(sc)
+    assert w.grid.shape == (40, 24)
+    xx, yy = np.meshgrid(XC, YC, indexing="ij")
+    ref = RegularGridInterpolator((XC, YC), snr_formula(xx, yy), method="linear")
+    q = w.grid.centers().reshape(-1, 2)
+    q = np.column_stack([np.clip(q[:, 0], XC[0], XC[-1]), np.clip(q[:, 1], YC[0], YC[-1])])
+    np.testing.assert_allclose(w.truth.snr_db.reshape(-1), ref(q), rtol=0, atol=1e-10)
+    # Heights by nearest: each fine cell takes the map cell holding its centre.
+    c = w.grid.centers()
+    i = np.floor((c[..., 0] - X0) / CELL).astype(int)
+    j = np.floor((c[..., 1] - Y0) / CELL).astype(int)
+    np.testing.assert_array_equal(w.obstacles.heights, heights_xy()[i, j])
+
+
+def test_resample_nearest_and_outside(place: Path):
+    sc = cf.Scenario.from_toml(place).replace(
+        **{"channel.map_resample": "nearest", "workspace.cell": 1.0}
+    )
+    w = build_world(sc)  # the map's extent at 1 m cells
+    assert w.grid.cell == 1.0 and w.grid.shape == (24, 16)
+    c = w.grid.centers()
+    i = np.floor((c[..., 0] - X0) / CELL).astype(int)
+    j = np.floor((c[..., 1] - Y0) / CELL).astype(int)
+    np.testing.assert_array_equal(
+        w.truth.snr_db, read_map(place.parent / "maps/place.nc").snr_db[i, j]
+    )
+    with pytest.raises(
+        ValueError, match=r"does not lie inside the channel map .*x -10..14, y 4..20"
+    ):
+        sc.replace(**{"workspace.origin": [-12.0, 4.0]})
+
+
 # ------------------------------------------------------------------------------ the world
 def test_world_on_a_map(place: Path):
     sc = cf.Scenario.from_toml(place)
@@ -281,6 +322,26 @@ def test_obstacles_from_a_raster_file(place: Path, tmp_path: Path):
     sc = sc.replace(**{"obstacles.file": str(tmp_path / "h.nc")})
     assert sc.obstacles_source() == "file"
     np.testing.assert_array_equal(build_world(sc).obstacles.heights, h)
+
+
+def test_obstacles_file_and_footprint_in_a_scenario_file(tmp_path: Path):
+    h = np.zeros((NX, NY))
+    h[0, 7] = 2.0
+    (tmp_path / "maps").mkdir()
+    write_map(tmp_path / "maps" / "place.nc")
+    xr.Dataset({"obstacle_height": (("x", "y"), h)}, coords={"x": XC, "y": YC}).to_netcdf(
+        tmp_path / "maps" / "walls.nc", engine="h5netcdf"
+    )
+    body = MAP_TOML + '[obstacles]\nfile = "maps/walls.nc"\n'
+    body = body.replace("[robots]\n", "[robots]\nfootprint = 0.3\n")
+    sc = cf.Scenario.from_toml(scenario_file(tmp_path, body))
+    assert Path(sc.obstacles.file) == tmp_path / "maps" / "walls.nc"
+    assert sc.robots.footprint == 0.3 and "footprint = 0.3" in sc.to_toml()
+    w = build_world(sc)
+    assert w.obstacles_source == "file"
+    np.testing.assert_array_equal(w.obstacles.heights, h)  # the file's, not the map's
+    with pytest.raises(ValueError, match=r"'robots.footprint' = -1.0 is not allowed"):
+        sc.replace(**{"robots.footprint": -1.0})
 
 
 # ------------------------------------------------------------------------------ bad input
