@@ -196,7 +196,8 @@ def _samples(
     try:
         return sample_cells(truth.grid, truth.snr_db, allowed, fraction=fraction, n=n, seed=rng)
     except ValueError as err:
-        raise ValueError(f"scenario key 'learning.n_samples' = {ln.n_samples}: {err}") from None
+        key = f"'learning.n_samples' = {ln.n_samples}" if n is not None else "'obstacles'"
+        raise ValueError(f"scenario key {key}: {err}") from None
 
 
 def _fit(

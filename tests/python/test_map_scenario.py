@@ -435,6 +435,14 @@ def test_bad_scenario_keys(tmp_path: Path, toml, match):
         cf.Scenario.from_toml(scenario_file(tmp_path, toml))
 
 
+def test_more_samples_than_free_cells(place: Path):
+    sc = cf.Scenario.from_toml(place).replace(**{"learning.n_samples": 84})
+    with pytest.raises(
+        ValueError, match=r"'learning.n_samples' = 84: n must be an integer in \[1, 83\]"
+    ):
+        build_world(sc)
+
+
 def test_cli_writes_nothing_on_bad_input(tmp_path: Path, capsys):
     bad = _bad_map(tmp_path, channel="rssi")
     out = tmp_path / "out"
