@@ -466,7 +466,10 @@ class Run:
 
     @property
     def scenario(self) -> Scenario:
-        """The scenario the run was made from (parsed from the ``scenario`` attribute)."""
+        """The scenario the run was made from (parsed from the ``scenario`` attribute).
+
+        A run on a radio map (``channel.kind = "map"``) names the map by its path: parsing
+        it reads the map's header, so the map must still be there."""
         return Scenario.from_toml(self.dataset.attrs["scenario"])
 
     @property

@@ -38,6 +38,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"commfield run: {source}, strategy {sc.strategy}, seed {sc.seed}, "
         f"{sc.n_robots} robots, T = {sc.run.T:g} s ({sc.n_steps} steps)"
     )
+    if sc.channel.kind == "map":
+        ws = sc.workspace
+        print(
+            f"  true channel: the map {sc.channel.map} ({ws.size[0]:g} m x {ws.size[1]:g} m, "
+            f"{ws.cell:g} m cells), obstacles: {sc.obstacles_source()}"
+        )
     note = long_run_note(sc)
     if note is not None:
         print(f"  {note}")
