@@ -458,7 +458,8 @@ def test_cli_writes_nothing_on_bad_input(tmp_path: Path, capsys):
 
 # --------------------------------------------------------------------- record and figures
 def test_run_records_the_place_and_round_trips(place: Path, tmp_path: Path):
-    r = cf.run(cf.Scenario.from_toml(place))
+    sc = cf.Scenario.from_toml(place)
+    r = cf.run(sc)
     ds = r.dataset
     assert ds["obstacle_height"].dims == ("x", "y")
     assert (
@@ -469,7 +470,9 @@ def test_run_records_the_place_and_round_trips(place: Path, tmp_path: Path):
     assert Path(ds.attrs["channel_map_path"]).name == "place.nc"
     xx, yy = np.meshgrid(XC, YC, indexing="ij")
     np.testing.assert_allclose(ds["snr_db"].values, snr_formula(xx, yy))
-    back = cf.load_run(r.save(tmp_path / "run.nc")).dataset
+    loaded = cf.load_run(r.save(tmp_path / "run.nc"))
+    assert loaded.scenario == sc  # the recorded TOML names the map and its keys
+    back = loaded.dataset
     np.testing.assert_array_equal(back["obstacle_height"].values, heights_xy())
     assert back["line_of_sight"].dtype == bool
     np.testing.assert_array_equal(back["line_of_sight"].values, ds["line_of_sight"].values)
