@@ -14,8 +14,15 @@ Measured in one run, on this machine:
 (d) a 16-robot, 1000 x 1000-cell scenario (500 m x 500 m at h = 0.5 m) through the core,
     both the Python-driven loop and the kernel alone.
 
-Usage: ``python bench/bench_mission.py [--quick]``. A benchmark, not a test: it asserts
-nothing about time.
+``--lambda-eval`` measures instead how Eq. (9) gets lambda-bar at a robot
+(``controller.lambda_eval``), on the paper's scenario (seed 36): the interpolated maps'
+error against the exact channel model along the paper run's robot positions (lambda-bar,
+its gradient and f of Eq. 9 with each step's P_l, and how often a component of f changes
+sign), then robot-steps/s with "exact" and with "interpolated", in the Python-driven loop
+and in the kernel alone (all mode 1), in the same run.
+
+Usage: ``python bench/bench_mission.py [--quick] [--lambda-eval]``. A benchmark, not a
+test: it asserts nothing about time.
 """
 
 from __future__ import annotations
@@ -42,8 +49,9 @@ import commfield.simulation as sim
 from commfield.scenario import Scenario
 
 
-def kernel_alone(world: Any, n_steps: int, repeat: int) -> dict[str, Any]:
-    """Rate of Mission.advance with every robot in mode 1 (best of ``repeat``)."""
+def kernel_alone(world: Any, n_steps: int, repeat: int, exact: bool = False) -> dict[str, Any]:
+    """Rate of Mission.advance with every robot in mode 1 (best of ``repeat``); ``exact``:
+    Eq. (9) evaluates the world's channel model at the robots' positions."""
     sc = world.scenario
     best = np.inf
     steps = 0
@@ -58,6 +66,8 @@ def kernel_alone(world: Any, n_steps: int, repeat: int) -> dict[str, Any]:
         m.set_connectivity(
             world.lambda_bar, world.lambda_grad[..., 0].copy(), world.lambda_grad[..., 1].copy()
         )
+        if exact:
+            m.set_connectivity_model(world.model, sc.channel.threshold)
         starts = np.array(sc.robots.start, dtype=np.float64)
         m.set_robots(starts, np.ones(len(starts), dtype=np.int32), starts)
         inside = 0.0
@@ -143,6 +153,125 @@ def loop_rate(
     return best
 
 
+class TermsMission(core.Mission):  # type: ignore[misc]
+    """The compiled kernel advanced one step at a time (the same run: it stops at the same
+    events), keeping the disk sums (A, B) of Eq. (9) at each mode-1 robot after each step."""
+
+    rows: list[tuple[float, ...]] = []
+
+    def advance(self, max_steps: int) -> Any:
+        for _ in range(max_steps):
+            events = super().advance(1)
+            pos = np.asarray(self.positions())
+            for k in np.flatnonzero(np.asarray(self.modes()) == 1):
+                A, B = self.controller_terms(int(k), pos[k])
+                TermsMission.rows.append((float(k), pos[k, 0], pos[k, 1], A, B[0], B[1]))
+            if events:
+                return events
+        return []
+
+
+def _quantiles(v: Any) -> str:
+    v = np.asarray(v)
+    return (
+        f"median {np.median(v):.3g}, 95th percentile {np.quantile(v, 0.95):.3g}, max {v.max():.3g}"
+    )
+
+
+def lambda_eval_error(world: Any) -> dict[str, Any]:
+    """The interpolated lambda-bar, gradient and f of Eq. (9) against the exact ones at the
+    positions of the paper run's mode-1 robots (each step's P_l), the run itself interpolated."""
+    sc = world.scenario.replace(**{"controller.lambda_eval": "interpolated"})
+    saved = sim._kernel
+    sim._kernel = lambda: (core.MissionConfig, TermsMission)
+    TermsMission.rows = []
+    try:
+        sim.run(sc, world=world)
+    finally:
+        sim._kernel = saved
+    R = np.array(TermsMission.rows)
+    P, A, B = R[:, 1:3], R[:, 3], R[:, 4:6]
+    th, rho = sc.channel.threshold, sc.controller.rho
+    le, ge = world.model.connectivity(P, th, return_grad=True)
+    m = core.Mission(world.grid._core, sim.mission_config(sc))
+    m.set_connectivity(
+        world.lambda_bar, world.lambda_grad[..., 0].copy(), world.lambda_grad[..., 1].copy()
+    )
+    li, gi = (np.asarray(a) for a in m.lambda_at(P))
+    fe = rho * ge * A[:, None] + le[:, None] * B
+    fi = rho * gi * A[:, None] + li[:, None] * B
+    gn = np.linalg.norm(ge, axis=1)
+    sig = gn > 1e-6  # where the connectivity term can matter (rho |grad| A above eps1 ~ 1)
+    g_rel = np.linalg.norm(gi - ge, axis=1)[sig] / gn[sig]
+    fn = np.linalg.norm(fe, axis=1)
+    f_rel = np.linalg.norm(fi - fe, axis=1)[fn > 0] / fn[fn > 0]
+    flips = np.sign(fi) != np.sign(fe)
+    worst = int(np.argmax(np.linalg.norm(fi - fe, axis=1)))
+    return dict(
+        n=len(R),
+        lam_abs=np.abs(li - le),
+        n_sig=int(sig.sum()),
+        g_rel=g_rel,
+        f_rel=f_rel,
+        flips_x=int(flips[:, 0].sum()),
+        flips_y=int(flips[:, 1].sum()),
+        flips_any=int(flips.any(axis=1).sum()),
+        reversed=int((np.sum(fi * fe, axis=1) < 0).sum()),
+        worst=(int(R[worst, 0]), P[worst], fi[worst], fe[worst]),
+    )
+
+
+def lambda_eval_main(quick: bool) -> int:
+    """``--lambda-eval``: the interpolated lambda-bar's error and exact vs interpolated rates."""
+    repeat = 1 if quick else 3
+    paper = Scenario.paper()
+    if quick:
+        paper = paper.replace(**{"run.T": 120.0})
+    print(
+        f"paper scenario, seed {paper.seed}, T = {paper.run.T:g} s, N = {paper.n_robots}",
+        flush=True,
+    )
+    world = sim.build_world(paper)
+    print(f"channel model: {world.model.solver_} kriging on {world.model.X_.shape[0]} samples")
+    e = lambda_eval_error(world)
+    print(f"interpolated vs exact at {e['n']} mode-1 robot positions of the interpolated run:")
+    print(f"  |lambda_bar error|: {_quantiles(e['lam_abs'])}")
+    print(
+        f"  gradient, relative error (|grad| > 1e-6 1/m, {e['n_sig']} positions): {_quantiles(e['g_rel'])}"
+    )
+    print(f"  f of Eq. (9), relative error: {_quantiles(e['f_rel'])}")
+    print(
+        f"  sign flips of f: x {e['flips_x']}, y {e['flips_y']}, either {e['flips_any']} of {e['n']};"
+        f" f reversed (f_interp . f_exact < 0): {e['reversed']}"
+    )
+    k, q, fi, fe = e["worst"]
+    print(
+        f"  largest difference: robot {k} at ({q[0]:.2f}, {q[1]:.2f}): f interpolated "
+        f"[{fi[0]:.3g}, {fi[1]:.3g}], exact [{fe[0]:.3g}, {fe[1]:.3g}]"
+    )
+    rows = {}
+    for mode in ("interpolated", "exact"):
+        sc = paper.replace(**{"controller.lambda_eval": mode})
+        w = dataclasses.replace(world, scenario=sc)
+        b = loop_rate(sc, repeat, world=w)
+        a = kernel_alone(w, 5_000 if quick else 20_000, repeat, exact=mode == "exact")
+        rows[mode] = (b, a)
+        for name, res in (
+            (f"Python loop + core, paper run, {mode}", b),
+            (f"core advance alone, mode 1, {mode}", a),
+        ):
+            rate = res["robot_steps"] / res["seconds"]
+            res["rate"] = rate
+            print(
+                f"  {name}: {res['robot_steps']} robot-steps in {res['seconds']:.4g} s = {rate:,.0f} /s"
+            )
+    bi, ai = rows["interpolated"]
+    be, ae = rows["exact"]
+    print(f"exact / interpolated, Python-driven paper run: {be['rate'] / bi['rate']:.3f}")
+    print(f"exact / interpolated, core advance alone (all mode 1): {ae['rate'] / ai['rate']:.3f}")
+    return 0
+
+
 def big_scenario(T: float) -> Scenario:
     """16 robots on 500 m x 500 m at 0.5 m cells (10^6 cells), base in the middle."""
     g = (np.arange(4) + 0.5) * 125.0
@@ -164,8 +293,15 @@ def big_scenario(T: float) -> Scenario:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs, one repetition")
+    ap.add_argument(
+        "--lambda-eval",
+        action="store_true",
+        help="measure the interpolated lambda-bar's error and exact vs interpolated rates only",
+    )
     args = ap.parse_args(argv)
     quick = args.quick
+    if args.lambda_eval:
+        return lambda_eval_main(quick)
     repeat = 1 if quick else 3
     paper = Scenario.paper()
     rows: list[tuple[str, dict[str, Any]]] = []

@@ -96,8 +96,8 @@ auto released(F&& f) {
 
 /// predict / predict_grad / connectivity for any predictor with the Kriging interface,
 /// each releasing the GIL while it computes.
-template <class T>
-void def_predictor_methods(py::class_<T>& cls) {
+template <class T, class... Options>
+void def_predictor_methods(py::class_<T, Options...>& cls) {
   cls.def(
          "predict",
          [](const T& k, PointsRef Q) {

@@ -12,7 +12,9 @@ using namespace commfield;
 using commfield::bindings::def_predictor_methods;
 
 void register_kriging(py::module_& m) {
-  py::class_<Kriging> kriging(m, "Kriging", "Eq. (4) prediction conditioned on SNR samples");
+  // shared_ptr holders: a mission's controller can hold a robot's predictor (exact lambda_bar).
+  py::class_<Kriging, std::shared_ptr<Kriging>> kriging(
+      m, "Kriging", "Eq. (4) prediction conditioned on SNR samples");
   kriging
       .def(py::init<PointsRef, VectorRef, const ChannelParams&, const Base&>(), py::arg("X"),
            py::arg("y"), py::arg("params"), py::arg("base"),
@@ -20,8 +22,8 @@ void register_kriging(py::module_& m) {
       .def_property_readonly("size", &Kriging::size);
   def_predictor_methods(kriging);
 
-  py::class_<LocalKriging> local(m, "LocalKriging",
-                                 "Eq. (4) prediction from the k nearest samples of each query");
+  py::class_<LocalKriging, std::shared_ptr<LocalKriging>> local(
+      m, "LocalKriging", "Eq. (4) prediction from the k nearest samples of each query");
   local
       .def(py::init<PointsRef, VectorRef, const ChannelParams&, const Base&, int>(), py::arg("X"),
            py::arg("y"), py::arg("params"), py::arg("base"), py::arg("k"),

@@ -12,6 +12,8 @@
 #include <sstream>
 #include <string>
 
+#include "commfield/kriging.hpp"
+#include "commfield/local_kriging.hpp"
 #include "commfield/mission.hpp"
 #include "common.hpp"
 
@@ -127,6 +129,30 @@ py::array_t<std::int64_t> int64_array(const Eigen::VectorXi& v) {
   return out;
 }
 
+// The exact source over a channel predictor: a _core.Kriging or _core.LocalKriging, or a
+// fitted commfield.ChannelModel (its predictor; an unfitted one raises its NotFittedError).
+std::shared_ptr<const ConnectivitySource> predictor_source(const py::object& model,
+                                                           double threshold) {
+  if (!std::isfinite(threshold)) {
+    std::ostringstream s;
+    s << "threshold must be a finite SNR in dB, got " << threshold;
+    throw py::value_error(s.str());
+  }
+  py::object p = model;
+  if (!py::isinstance<Kriging>(p) && !py::isinstance<LocalKriging>(p) &&
+      py::hasattr(p, "_fitted"))
+    p = p.attr("_fitted")();
+  if (py::isinstance<Kriging>(p))
+    return std::make_shared<PredictorConnectivity<Kriging>>(p.cast<std::shared_ptr<Kriging>>(),
+                                                            threshold);
+  if (py::isinstance<LocalKriging>(p))
+    return std::make_shared<PredictorConnectivity<LocalKriging>>(
+        p.cast<std::shared_ptr<LocalKriging>>(), threshold);
+  throw py::type_error("model must be a fitted commfield.ChannelModel or a commfield._core."
+                       "Kriging or LocalKriging, got " +
+                       py::str(py::type::of(model).attr("__name__")).cast<std::string>());
+}
+
 const Grid& unwrap_grid(const py::object& grid) {
   if (py::isinstance<Grid>(grid)) return grid.cast<const Grid&>();
   if (py::hasattr(grid, "_core") && py::isinstance<Grid>(grid.attr("_core")))
@@ -196,6 +222,27 @@ void register_mission(py::module_& m) {
           py::arg("lambda_bar"), py::arg("grad_x"), py::arg("grad_y"), py::arg("robot") = py::none(),
           "The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every "
           "robot (robot=None) or for one robot's own model")
+      .def(
+          "set_connectivity_model",
+          [](Mission& self, const py::object& model, double threshold,
+             const std::optional<int>& robot) {
+            if (robot && *robot < 0)
+              throw py::value_error("set_connectivity_model: robot must be None (every robot) or "
+                                    "an index >= 0, got " + std::to_string(*robot));
+            self.set_connectivity_source(predictor_source(model, threshold), robot.value_or(-1));
+          },
+          py::arg("model"), py::arg("threshold"), py::arg("robot") = py::none(),
+          "The controller (Eq. 9) of every robot (robot=None) or of one robot evaluates "
+          "lambda_bar and its gradient with this channel model (a fitted ChannelModel, or a "
+          "_core.Kriging / LocalKriging) at the robot's exact position, for the SNR threshold "
+          "(dB), from now on; the destination search (Eq. 12) keeps the map of "
+          "set_connectivity, and set_connectivity makes that map the controller's source again")
+      .def(
+          "lambda_eval",
+          [](const Mission& self, int k) { return std::string(lambda_eval_name(self.lambda_eval(k))); },
+          py::arg("k"),
+          "How robot k's controller evaluates lambda_bar now: 'exact' (a channel model at its "
+          "position) or 'interpolated' (the map of set_connectivity)")
       .def(
           "take_measurements",
           [](Mission& self, int k) {
@@ -295,8 +342,8 @@ void register_mission(py::module_& m) {
             return py::make_tuple(r.lam, r.grad);
           },
           py::arg("points"), py::arg("robot") = 0,
-          "(lam (n,), grad (n, 2)): the lambda_bar and gradient robot `robot` plans on, "
-          "interpolated at the points")
+          "(lam (n,), grad (n, 2)): the lambda_bar and gradient robot `robot`'s controller "
+          "reads at the points (interpolated from its map, or exact from its channel model)")
       .def(
           "destinations",
           [](const Mission& self, const std::vector<int>& robots, const py::object& exclude,

@@ -39,6 +39,10 @@ Connectivity connectivity_from(const PredictionGrad& p, double threshold) {
   return out;
 }
 
+const char* lambda_eval_name(LambdaEval e) {
+  return e == LambdaEval::Exact ? "exact" : "interpolated";
+}
+
 // ------------------------------------------------------------------------ the planner's map
 
 ConnectivityMap::ConnectivityMap(const Grid& g)

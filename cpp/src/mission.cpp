@@ -86,6 +86,7 @@ Mission::Mission(const Grid& grid, const MissionConfig& config)
       fusion_(grid, cfg_.sensing.P0),
       links_(cfg_.links, cfg_.n_robots),
       conn_(static_cast<std::size_t>(cfg_.n_robots), std::make_shared<const ConnectivityMap>(grid)),
+      source_(conn_.begin(), conn_.end()),
       truth_{GridMap::Zero(grid.nx(), grid.ny()), GridMap::Zero(grid.nx(), grid.ny()),
              BoolMap::Constant(grid.nx(), grid.ny(), true), false},
       pos_(Points::Zero(cfg_.n_robots, 2)),
@@ -132,10 +133,29 @@ void Mission::set_connectivity(const GridMapRef& lambda_bar, const GridMapRef& g
   if (robot != -1) check_robot(robot, "set_connectivity");
   auto map = std::make_shared<ConnectivityMap>(grid_);
   map->set(lambda_bar, grad_x, grad_y);
-  if (robot == -1)
+  if (robot == -1) {
     std::fill(conn_.begin(), conn_.end(), map);
+    std::fill(source_.begin(), source_.end(), map);
+  } else {
+    const auto k = static_cast<std::size_t>(robot);
+    source_[k] = map;
+    conn_[k] = std::move(map);
+  }
+}
+
+void Mission::set_connectivity_source(std::shared_ptr<const ConnectivitySource> source,
+                                      int robot) {
+  if (robot != -1) check_robot(robot, "set_connectivity_source");
+  if (!source) bad("set_connectivity_source: source must not be null");
+  if (robot == -1)
+    std::fill(source_.begin(), source_.end(), source);
   else
-    conn_[static_cast<std::size_t>(robot)] = std::move(map);
+    source_[static_cast<std::size_t>(robot)] = std::move(source);
+}
+
+LambdaEval Mission::lambda_eval(int k) const {
+  check_robot(k, "lambda_eval");
+  return source(k).evaluation();
 }
 
 void Mission::check_robot(int k, const char* what) const {
@@ -221,7 +241,8 @@ ControlTerms Mission::terms_at(int k, const Disk& disk) const {
 }
 
 Eigen::Vector2d Mission::f_at(int k, const Disk& disk) const {
-  return control_input(terms_at(k, disk), conn(k).at(disk.x(), disk.y()), cfg_.controller.rho);
+  return control_input(terms_at(k, disk), source(k).connectivity_at(disk.x(), disk.y()),
+                       cfg_.controller.rho);
 }
 
 ControlTerms Mission::controller_terms(int k, const Eigen::Vector2d& xi) const {
@@ -246,7 +267,7 @@ Mission::LambdaAt Mission::lambda_at(const PointsRef& points, int robot) const {
     const double x = points(r, 0), y = points(r, 1);
     if (!std::isfinite(x) || !std::isfinite(y))
       bad("lambda_at: point " + str(r) + " = (" + str(x) + ", " + str(y) + ") must be finite");
-    const auto v = conn(robot).at(x, y);
+    const auto v = source(robot).connectivity_at(x, y);
     out.lam(r) = v.lam;
     out.grad.row(r) = v.grad.transpose();
   }

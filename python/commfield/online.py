@@ -18,7 +18,10 @@ learner here turns them into the robot's own channel model on the scenario's sch
   whole-grid prediction gives it (the local predictor depends on the neighbour set only) —
   while the mission goes on, and handed to the strategy ``online_latency`` seconds after
   the update began (``Strategy.on_channel_update``; the communication-aware strategies
-  give it to the kernel for that robot's controller and destination search).
+  give it to the kernel for that robot's controller and destination search). The robot's
+  new model itself goes into ``ctx.channel_models`` first: with
+  ``controller.lambda_eval = "exact"`` the robot's controller evaluates it at the robot's
+  position (Eq. 9), the destination search keeps reading the maps (Eq. 12).
 
 The maps change at fixed steps whatever the machine's speed, so a seed fixes a run bit for
 bit; the loop waits for an update only if it has not finished by then (recorded as
@@ -69,6 +72,7 @@ class _Result:
     seconds: float
     bounds_binding: str
     cells: int
+    model: ChannelModel | None = None  # the robot's new model (the worker is done with it)
 
 
 @dataclass
@@ -208,6 +212,8 @@ class OnlineLearner:
         u.cells = res.cells
         self.updates.append(u)
         self.final_maps[k] = res.lam
+        if k < len(ctx.channel_models):
+            ctx.channel_models[k] = res.model
         hook = getattr(strategy, "on_channel_update", None)
         out = hook(ctx, k, res.lam, res.grad) if hook is not None else None
         return list(out or [])
@@ -271,6 +277,7 @@ class OnlineLearner:
             _time.perf_counter() - t0,
             binding,
             cells,
+            model,
         )
 
     def _kth_distance(

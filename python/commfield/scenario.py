@@ -11,7 +11,7 @@ A :class:`Scenario` is a frozen tree of dataclasses, one per TOML section::
     [sensing]    alpha, dmax, P0
     [controller] kappa1, kappa2, rho, eps1, Pbar, varsigma, speed_limit, arrive_tol,
                  switching, wait_distance, wait_check, stall_window, stall_distance,
-                 max_wait
+                 max_wait, lambda_eval
     [robots]     start
     [field]      kind, seed, n_bumps, amplitude, width_min, width_max, mean, variance,
                  length, path
@@ -103,12 +103,16 @@ def _param(
     lt: float | None = None,
     le: float | None = None,
     choices: tuple[str, ...] | None = None,
+    omit_default: bool = False,
 ) -> Any:
     """A scenario parameter: default, one-line doc, unit and the allowed values.
 
     ``kind`` is one of ``float``, ``int``, ``str``, ``bool``, ``xy`` (an (x, y) pair of
     floats) or ``xy_list`` (a non-empty list of pairs); the bounds apply to numbers and
-    to each coordinate of pairs.
+    to each coordinate of pairs. ``omit_default``: :meth:`Scenario.to_toml` writes the key
+    only when it differs from its default — for a key added later whose default keeps the
+    earlier behaviour, so that the TOML of every earlier scenario (and with it its run id
+    and the scenario recorded in its runs) stays the same.
     """
     meta = {
         "doc": doc,
@@ -119,6 +123,7 @@ def _param(
         "lt": lt,
         "le": le,
         "choices": choices,
+        "omit_default": omit_default,
     }
     return _field(default=default, metadata=meta)
 
@@ -414,6 +419,16 @@ class ControllerSection(_Section):
         "began waiting, goes to the best unexplored cell at least wait_distance away",
         "s",
         gt=0,
+    )
+    lambda_eval: str = _param(
+        "interpolated",
+        "how Eq. (9) gets lambda-bar and its gradient at a robot: 'exact' = the robot's "
+        "channel model (its latest, with online learning) at its position each step; "
+        "'interpolated' = bilinear interpolation of the cell-centre maps (faster; the "
+        "paper run's choice, its error in README.md). Planners on the learned channel only",
+        kind="str",
+        choices=("exact", "interpolated"),
+        omit_default=True,
     )
 
 
@@ -762,7 +777,10 @@ class Scenario:
             lines.append(f"[{name}]")
             sec = getattr(self, name)
             for f in fields(typ):
-                emit(f.name, getattr(sec, f.name), dict(f.metadata))
+                value = getattr(sec, f.name)
+                if f.metadata["omit_default"] and value == f.default:
+                    continue
+                emit(f.name, value, dict(f.metadata))
         return "\n".join(lines) + "\n"
 
     # -- derived quantities --------------------------------------------------------------

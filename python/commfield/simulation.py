@@ -185,6 +185,7 @@ def run(
         world.lambda_grad,
         world.truth.snr_db,
         sc.channel.threshold,
+        [world.model] * sc.n_robots,
     )
     _place_robots(ctx, planner)
     learner = OnlineLearner(world, mission) if sc.learning.channel_learning == "online" else None

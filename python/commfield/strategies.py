@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -86,6 +86,12 @@ class Context:
         (which the paper assumes each robot has, Sec. III-A).
     threshold : float
         The packet threshold (dB).
+    channel_models : list of ChannelModel
+        Robot k's latest channel model (the world's fitted one at the start; online
+        learning replaces a robot's entry before it hands the robot's new maps to
+        :meth:`Strategy.on_channel_update`); empty when there is none. With
+        ``controller.lambda_eval = "exact"`` the communication-aware planners give it to
+        the kernel's controller (``Mission.set_connectivity_model``).
     """
 
     mission: Any
@@ -95,6 +101,7 @@ class Context:
     lambda_grad: NDArray[np.float64]
     snr_db: NDArray[np.float64] | None = None
     threshold: float = 0.0
+    channel_models: list[Any] = field(default_factory=list)
 
     def connected_now(self) -> NDArray[np.bool_]:
         """Whether each robot's packets reach the fusion center from where it is now (Eq. 2)."""
@@ -258,6 +265,19 @@ class CommunicationAware(Strategy):
         """The lambda-bar map and its gradient (nx, ny, 2) the planner uses."""
         return ctx.lambda_bar, ctx.lambda_grad
 
+    def _exact_model(self, ctx: Context, robot: int) -> Any:
+        """Robot ``robot``'s channel model for the kernel's controller to evaluate Eq. (9)
+        with at the robot's exact position (``controller.lambda_eval = "exact"``), or None
+        (interpolated from the maps; planners whose maps are not the learned channel's)."""
+        if ctx.scenario.controller.lambda_eval != "exact" or not self.learns_channel:
+            return None
+        if robot >= len(ctx.channel_models) or ctx.channel_models[robot] is None:
+            raise ValueError(
+                'controller.lambda_eval = "exact" needs the robots\' channel models in '
+                f"ctx.channel_models; robot {robot} has none"
+            )
+        return ctx.channel_models[robot]
+
     # -- decisions ----------------------------------------------------------------------
     def setup(self, ctx: Context) -> list[Decision]:
         self._params(ctx.scenario)
@@ -266,6 +286,10 @@ class CommunicationAware(Strategy):
         ctx.mission.set_connectivity(
             lam, np.ascontiguousarray(grad[..., 0]), np.ascontiguousarray(grad[..., 1])
         )
+        for k in range(ctx.n_robots):
+            model = self._exact_model(ctx, k)
+            if model is not None:
+                ctx.mission.set_connectivity_model(model, ctx.threshold, robot=k)
         self._lam = [lam] * ctx.n_robots  # per robot: online learning gives each its own
         self._waits: dict[int, _Wait] = {}
         self._anchor: dict[int, tuple[float, float]] = {}
@@ -307,6 +331,9 @@ class CommunicationAware(Strategy):
         ctx.mission.set_connectivity(
             lam, np.ascontiguousarray(grad[..., 0]), np.ascontiguousarray(grad[..., 1]), robot=robot
         )
+        model = self._exact_model(ctx, robot)
+        if model is not None:
+            ctx.mission.set_connectivity_model(model, ctx.threshold, robot=robot)
         self._lam[robot] = lam
         return []
 

@@ -4,10 +4,15 @@
 #include <cstring>
 #include <functional>
 #include <limits>
+#include <memory>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "channel_data.hpp"
+#include "commfield/kriging.hpp"
+#include "commfield/local_kriging.hpp"
 #include "commfield/mission.hpp"
 #include "messages.hpp"
 
@@ -373,6 +378,123 @@ TEST(Mission, ControlIsTheGradientOfJ) {
   const auto v = m.lambda_at(m.positions().topRows(1));
   const Eigen::Vector2d f2 = v.grad.row(0).transpose() * t.A + v.lam(0) * t.B;
   EXPECT_LT((f - f2).norm(), 1e-12 * f.norm());
+}
+
+namespace {
+// Where the exact-control tests check f: at least 1 m from every sample (exact_data).
+const std::vector<std::pair<double, double>> kExactPoints = {{19.2, 16.4}, {16.1, 20.7}, {21.35, 19.05}};
+
+// f of Eq. (9) with the controller reading a channel predictor at the robot's exact position
+// (rho = 1): the central finite-difference gradient of J(xi) = lambda_bar(xi) A(xi), with
+// lambda_bar from the predictor's own connectivity() at each point, in free space.
+template <class Predictor>
+void expect_exact_control_is_gradient_of_J(const std::shared_ptr<const Predictor>& pred,
+                                           double threshold) {
+  const Grid g(0.0, 0.0, 0.5, 80, 80);
+  MissionConfig c = base_config(2);
+  c.controller.rho = 1.0;
+  c.links.kind = "never";
+  Mission m(g, c);
+  m.set_connectivity_source(std::make_shared<PredictorConnectivity<Predictor>>(pred, threshold));
+  EXPECT_EQ(m.lambda_eval(0), LambdaEval::Exact);
+  m.set_robots(pts({{15.0, 15.0}, {30.0, 30.0}}), modes({0, 0}), pts({{0, 0}, {0, 0}}));
+  m.advance(40);
+  m.set_robots(pts({{17.3, 18.1}, {30.0, 30.0}}), modes({0, 0}), pts({{0, 0}, {0, 0}}));
+  m.advance(25);
+  auto lam = [&](const Eigen::Vector2d& xi) {
+    Points p(1, 2);
+    p << xi.x(), xi.y();
+    return pred->connectivity(p, threshold, false).lambda(0);
+  };
+  auto J = [&](const Eigen::Vector2d& xi) { return lam(xi) * m.controller_terms(0, xi).A; };
+  int checked = 0;
+  for (const auto& [x, y] : kExactPoints) {
+    m.set_robots(pts({{x, y}, {30.0, 30.0}}), modes({0, 0}), pts({{0, 0}, {0, 0}}));
+    const Eigen::Vector2d xi(x, y);
+    const Eigen::Vector2d f = m.control(0);
+    const double e = 1e-5;
+    const Eigen::Vector2d ex(e, 0), ey(0, e);
+    const Eigen::Vector2d fd((J(xi + ex) - J(xi - ex)) / (2 * e), (J(xi + ey) - J(xi - ey)) / (2 * e));
+    // Both terms of Eq. (9) matter here: the gradient of lambda_bar is far from zero.
+    const auto v = m.lambda_at(pts({{x, y}}));
+    const ControlTerms t = m.controller_terms(0, xi);
+    ASSERT_GT(v.grad.row(0).norm() * t.A, 0.05 * f.norm());
+    ASSERT_GT(f.norm(), 1e-2);
+    EXPECT_LT((f - fd).norm(), 1e-6 * f.norm()) << f.transpose() << " vs " << fd.transpose();
+    EXPECT_DOUBLE_EQ(v.lam(0), lam(xi));
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3);
+}
+
+// 60 samples of the paper's channel on the 40 m x 40 m workspace, none within 1 m of the
+// points the test above checks; threshold near the predicted mean there.
+struct ExactData {
+  Points X;
+  Vector y;
+  ChannelParams p{60.0, 2.0, 20.0, 50.0, 0.0};
+};
+ExactData exact_data() {
+  std::mt19937_64 rng(11);
+  ExactData d;
+  d.X = commfield::testing::uniform_points(60, rng, 0.0, 40.0);
+  d.y = commfield::testing::draw_samples(d.X, d.p, rng);
+  for (bool moved = true; moved;) {  // (the exponential covariance has cusps at samples)
+    moved = false;
+    for (const auto& [x, y] : kExactPoints)
+      for (Eigen::Index i = 0; i < d.X.rows(); ++i)
+        if (std::hypot(d.X(i, 0) - x, d.X(i, 1) - y) < 1.0) {
+          d.X(i, 0) = std::fmod(d.X(i, 0) + 5.0, 40.0);
+          moved = true;
+        }
+  }
+  return d;
+}
+}  // namespace
+
+TEST(Mission, ExactControlIsTheGradientOfJDense) {
+  const ExactData d = exact_data();
+  auto k = std::make_shared<const Kriging>(d.X, d.y, d.p, commfield::testing::kBase);
+  expect_exact_control_is_gradient_of_J<Kriging>(k, 36.0);
+}
+
+TEST(Mission, ExactControlIsTheGradientOfJLocal) {
+  // k = 60 of 60: one neighbour set everywhere, so J is smooth; the local code path.
+  const ExactData d = exact_data();
+  auto k = std::make_shared<const LocalKriging>(d.X, d.y, d.p, commfield::testing::kBase, 60);
+  expect_exact_control_is_gradient_of_J<LocalKriging>(k, 36.0);
+}
+
+TEST(Mission, ConnectivitySourceFollowsTheLastCall) {
+  const Grid g(0.0, 0.0, 0.5, 40, 40);
+  Mission m(g, base_config(2));
+  const ExactData d = exact_data();
+  auto k = std::make_shared<const Kriging>(d.X, d.y, d.p, commfield::testing::kBase);
+  const auto src = std::make_shared<const PredictorConnectivity<Kriging>>(k, 36.0);
+  EXPECT_EQ(m.lambda_eval(1), LambdaEval::Interpolated);
+  m.set_connectivity_source(src, 1);
+  EXPECT_EQ(m.lambda_eval(0), LambdaEval::Interpolated);
+  EXPECT_EQ(m.lambda_eval(1), LambdaEval::Exact);
+  const Points q = pts({{3.3, 7.7}});
+  EXPECT_EQ(m.lambda_at(q, 1).lam(0), k->connectivity(q, 36.0, true).lambda(0));
+  EXPECT_EQ(m.lambda_at(q, 0).lam(0), 1.0);
+  // A map for robot 1 makes the map its controller's source again; for every robot too.
+  m.set_connectivity(GridMap::Constant(40, 40, 0.5), GridMap::Zero(40, 40), GridMap::Zero(40, 40), 1);
+  EXPECT_EQ(m.lambda_eval(1), LambdaEval::Interpolated);
+  EXPECT_EQ(m.lambda_at(q, 1).lam(0), 0.5);
+  m.set_connectivity_source(src);
+  EXPECT_EQ(m.lambda_eval(0), LambdaEval::Exact);
+  m.set_connectivity(GridMap::Constant(40, 40, 0.25), GridMap::Zero(40, 40), GridMap::Zero(40, 40));
+  EXPECT_EQ(m.lambda_eval(0), LambdaEval::Interpolated);
+  EXPECT_EQ(m.lambda_eval(1), LambdaEval::Interpolated);
+  auto has = [](const std::string& msg, const std::string& what) {
+    return msg.find(what) != std::string::npos;
+  };
+  EXPECT_TRUE(has(invalid_argument_message([&] { m.set_connectivity_source(nullptr); }), "source must not be null"));
+  EXPECT_TRUE(has(invalid_argument_message([&] { m.set_connectivity_source(src, 2); }), "robot index"));
+  EXPECT_TRUE(has(invalid_argument_message([&] { (void)m.lambda_eval(-1); }), "robot index"));
+  EXPECT_TRUE(has(invalid_argument_message([&] { PredictorConnectivity<Kriging>(k, NAN); }), "threshold"));
+  EXPECT_TRUE(has(invalid_argument_message([&] { PredictorConnectivity<Kriging>(nullptr, 25.0); }), "predictor"));
 }
 
 TEST(Mission, GradientModeStallsWhenSymmetricAndMovesAtKappa1) {

@@ -24,7 +24,7 @@ struct ControlTerms {
 ControlTerms controller_terms(const Grid& g, const Disk& disk, const GridMap& info, double Pbar);
 
 /// @brief f of Eq. (9): rho grad(lambda_bar)(xi) A + lambda_bar(xi) B.
-inline Eigen::Vector2d control_input(const ControlTerms& t, const ConnectivityMap::Value& v,
+inline Eigen::Vector2d control_input(const ControlTerms& t, const ConnectivityValue& v,
                                      double rho) {
   return rho * v.grad * t.A + v.lam * t.B;
 }

@@ -136,9 +136,19 @@ class Mission {
   /// cell connected.
   void set_snr(const GridMapRef& snr_db, double threshold);
   /// @brief The planner's lambda_bar and its gradient at cell centres (default 1 and 0),
-  /// for every robot (robot = -1) or for robot k only (its own channel model).
+  /// for every robot (robot = -1) or for robot k only (its own channel model). The
+  /// destination search (Eq. 12) reads this map; so does the controller (Eq. 9), by bilinear
+  /// interpolation at the robot's position, until set_connectivity_source gives it another
+  /// source (this call makes the map the controller's source again).
   void set_connectivity(const GridMapRef& lambda_bar, const GridMapRef& grad_x,
                         const GridMapRef& grad_y, int robot = -1);
+  /// @brief The controller's (Eq. 9) lambda_bar and gradient from now on, for every robot
+  /// (robot = -1) or robot k: e.g. a PredictorConnectivity over the robot's channel model,
+  /// evaluated at the robot's exact position each step. The destination search keeps the
+  /// map of set_connectivity. Throws std::invalid_argument for a null source.
+  void set_connectivity_source(std::shared_ptr<const ConnectivitySource> source, int robot = -1);
+  /// @brief How robot k's controller evaluates lambda_bar now.
+  LambdaEval lambda_eval(int k) const;
   /// @brief Positions (N, 2) inside the workspace, modes (N) in 0..3, targets (N, 2) (used
   /// in mode 2, where they must lie inside the workspace).
   void set_robots(const PointsRef& positions, const Eigen::Ref<const Eigen::VectorXi>& modes,
@@ -175,7 +185,8 @@ class Mission {
     Vector lam;   ///< (n)
     Points grad;  ///< (n, 2)
   };
-  /// @brief The interpolated lambda_bar and gradient robot k's controller uses, at each point.
+  /// @brief The lambda_bar and gradient robot k's controller uses (its source: the
+  /// interpolated map or the exact predictor), at each point.
   LambdaAt lambda_at(const PointsRef& points, int robot = 0) const;
 
   using Measurements = commfield::Measurements;
@@ -222,6 +233,7 @@ class Mission {
     return local_[local_.size() == 1 ? 0 : static_cast<std::size_t>(k)];
   }
   const ConnectivityMap& conn(int k) const { return *conn_[static_cast<std::size_t>(k)]; }
+  const ConnectivitySource& source(int k) const { return *source_[static_cast<std::size_t>(k)]; }
 
   Grid grid_;
   MissionConfig cfg_;
@@ -233,6 +245,8 @@ class Mission {
   std::optional<SnrMemory> memory_;  // with measure_snr
   // Robot k plans on *conn_[k]; robots without a model of their own share one map.
   std::vector<std::shared_ptr<const ConnectivityMap>> conn_;
+  // Robot k's controller (Eq. 9) reads *source_[k]: its map, or an exact source.
+  std::vector<std::shared_ptr<const ConnectivitySource>> source_;
   // The truth the robots sense: the field, the SNR map and its connected cells C.
   struct Truth {
     GridMap field, snr_db;

@@ -1,0 +1,304 @@
+"""Eq. (9) with lambda-bar evaluated by the channel model at the robot's exact position.
+
+* f of the kernel's controller with ``Mission.set_connectivity_model`` (rho = 1) is the
+  central finite-difference gradient of J(xi) = lambda_bar(xi) A(xi) (Eq. 6 with Phi),
+  lambda_bar taken from the model's own ``connectivity`` at each point, to 1e-6 relative,
+  in free space, for the dense and the local kriging predictors.
+* The interpolated maps agree with the exact values at cell centres (to rounding); between
+  them the interpolation error falls as h^2.
+* The scenario key ``controller.lambda_eval`` reaches the kernel (each robot's own model,
+  online learning's latest), and bad input is a ValueError / TypeError naming it.
+
+The case next to a wall needs obstacle-aware learning (a trend continuous across walls)
+and is not covered here yet.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+import commfield as cf
+import commfield.simulation as sim
+from commfield.channel import ChannelParams
+from commfield.model import ChannelModel, NotFittedError
+from commfield.scenario import Scenario
+
+core = pytest.importorskip("commfield._core")
+
+PARAMS = ChannelParams(60.0, 2.0, 20.0, 50.0, 0.0)
+BASE = (10.0, 10.0)
+THRESHOLD = 36.0  # near the predicted mean around the checked points: both terms of Eq. (9)
+# Next to what robot 0 has explored (the sensing term leads) and on fresh ground (P_l = 1
+# over the disk: the sensing term nearly cancels and the connectivity term leads).
+CHECKED = np.array(
+    [[19.2, 16.4], [16.1, 20.7], [21.35, 19.05], [24.6, 23.3], [26.3, 11.7], [8.6, 23.4]]
+)
+
+
+def _samples(n: int = 60, seed: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """n samples of a smooth synthetic channel on [0, 40]^2, none within 1 m of CHECKED
+    (the exponential covariance makes the kriging mean a cusp at each sample)."""
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(0.0, 40.0, size=(n, 2))
+    for _ in range(50):
+        d = np.linalg.norm(X[:, None, :] - CHECKED[None, :, :], axis=2).min(axis=1)
+        near = d < 1.0
+        if not near.any():
+            break
+        X[near] = rng.uniform(0.0, 40.0, size=(int(near.sum()), 2))
+    r = np.hypot(X[:, 0] - BASE[0], X[:, 1] - BASE[1])
+    y = (
+        60.0
+        - 20.0 * np.log10(np.hypot(r, 0.5))
+        + 2.0 * np.sin(X[:, 0] / 7.0) * np.cos(X[:, 1] / 9.0)
+    )
+    return X, y
+
+
+def _model(solver: str, k: int = 60) -> ChannelModel:
+    """Dense or local kriging on the 60 samples; the local one on its k nearest. With
+    k = M one neighbour set holds everywhere; with k < M it changes only across the
+    (measure-zero) set of points equidistant to two samples, none within 1e-5 m of CHECKED."""
+    X, y = _samples()
+    return ChannelModel.from_params(PARAMS, X, y, BASE, 0.5, solver=solver, k_neighbors=k)  # type: ignore[arg-type]
+
+
+def _mission(n_robots: int = 2, cell: float = 0.5, side: float = 40.0) -> Any:
+    n = int(round(side / cell))
+    grid = core.Grid(0.0, 0.0, cell, n, n)
+    c = core.MissionConfig(
+        n_robots=n_robots,
+        dt=0.1,
+        n_steps=1000,
+        P0=1.0,
+        psi_alpha=0.04,
+        psi_dmax=5.0,
+        Pbar=0.01,
+        rho=1.0,
+        eps1=1e-6,
+        link_kind="never",
+    )
+    return core.Mission(grid, c)
+
+
+def _structured(m: Any) -> None:
+    """Give robot 0's assessment some structure near the checked points."""
+    z = np.zeros((2, 2))
+    m.set_robots(np.array([[15.0, 15.0], [35.0, 35.0]]), np.zeros(2, dtype=np.int32), z)
+    m.advance(40)
+    m.set_robots(np.array([[17.3, 18.1], [35.0, 35.0]]), np.zeros(2, dtype=np.int32), z)
+    m.advance(25)
+    m.set_robots(np.array([[22.0, 21.0], [35.0, 35.0]]), np.zeros(2, dtype=np.int32), z)
+    m.advance(15)
+
+
+@pytest.mark.parametrize(("solver", "k"), [("dense", 60), ("local", 60), ("local", 16)])
+def test_exact_f_is_the_finite_difference_gradient_of_J(solver: str, k: int) -> None:
+    model = _model(solver, k)
+    m = _mission()
+    m.set_connectivity_model(model, THRESHOLD)
+    assert m.lambda_eval(0) == m.lambda_eval(1) == "exact"
+    _structured(m)
+
+    def J(xi: np.ndarray) -> float:
+        lam = float(model.connectivity(xi[None, :], THRESHOLD)[0])
+        return lam * float(m.controller_terms(0, xi)[0])
+
+    e = 1e-5
+    share = []
+    for xi in CHECKED:
+        m.set_robots(np.array([xi, [35.0, 35.0]]), np.zeros(2, dtype=np.int32), np.zeros((2, 2)))
+        f = np.asarray(m.control(0))
+        fd = np.array(
+            [
+                (J(xi + [e, 0.0]) - J(xi - [e, 0.0])) / (2 * e),
+                (J(xi + [0.0, e]) - J(xi - [0.0, e])) / (2 * e),
+            ]
+        )
+        lam, grad = model.connectivity(xi[None, :], THRESHOLD, return_grad=True)
+        A, B = m.controller_terms(0, xi)
+        assert np.linalg.norm(f) > 1e-2
+        np.testing.assert_allclose(f, grad[0] * A + lam[0] * np.asarray(B), rtol=1e-12, atol=0)
+        assert np.linalg.norm(f - fd) < 1e-6 * np.linalg.norm(f), (xi, f, fd)
+        share.append(np.linalg.norm(grad[0]) * A / np.linalg.norm(f))
+    # Each term of Eq. (9) leads somewhere: the check sees the gradient of lambda-bar too.
+    assert min(share) < 0.1 and max(share) > 0.9, share
+
+
+def test_interpolated_f_is_not_the_gradient_of_J() -> None:
+    """The same check with the interpolated maps fails at 1e-6 (so the test above can)."""
+    model = _model("dense")
+    m = _mission()
+    lam, grad = model.connectivity_grid(cf.Grid(size=(40.0, 40.0), cell=0.5), THRESHOLD, True)
+    m.set_connectivity(lam, grad[..., 0].copy(), grad[..., 1].copy())
+    assert m.lambda_eval(0) == "interpolated"
+    _structured(m)
+    e = 1e-5
+    worst = 0.0
+    for xi in CHECKED:
+        m.set_robots(np.array([xi, [35.0, 35.0]]), np.zeros(2, dtype=np.int32), np.zeros((2, 2)))
+        f = np.asarray(m.control(0))
+
+        def J(q: np.ndarray) -> float:
+            return float(model.connectivity(q[None, :], THRESHOLD)[0]) * float(
+                m.controller_terms(0, q)[0]
+            )
+
+        fd = np.array(
+            [
+                (J(xi + [e, 0.0]) - J(xi - [e, 0.0])) / (2 * e),
+                (J(xi + [0.0, e]) - J(xi - [0.0, e])) / (2 * e),
+            ]
+        )
+        worst = max(worst, float(np.linalg.norm(f - fd) / np.linalg.norm(f)))
+    assert worst > 1e-5
+
+
+def test_exact_and_interpolated_agree_at_cell_centres_and_converge_between() -> None:
+    model = _model("dense")
+    X = model.X_
+    errs = []
+    for cell in (0.5, 0.25):
+        grid = cf.Grid(size=(40.0, 40.0), cell=cell)
+        lam, grad = model.connectivity_grid(grid, THRESHOLD, return_grad=True)
+        mi, me = _mission(cell=cell), _mission(cell=cell)
+        mi.set_connectivity(np.clip(lam, 0, 1), grad[..., 0].copy(), grad[..., 1].copy())
+        me.set_connectivity_model(model, THRESHOLD)
+        centres = grid.centers().reshape(-1, 2)[::37]
+        li, gi = mi.lambda_at(centres)
+        le, ge = me.lambda_at(centres)
+        np.testing.assert_allclose(li, le, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(gi, ge, rtol=0, atol=1e-12 * np.abs(ge).max())
+        # Between centres: points that lie in the same place relative to both grids (the
+        # centre of a 0.5 m square of centres), at least 2 m from every sample.
+        rng = np.random.default_rng(0)
+        P = 0.5 * (rng.integers(2, 76, size=(400, 2)) + 1.0)
+        far = np.linalg.norm(P[:, None, :] - X[None, :, :], axis=2).min(axis=1) > 2.0
+        P = P[far]
+        li, gi = mi.lambda_at(P)
+        le, ge = me.lambda_at(P)
+        np.testing.assert_allclose(le, model.connectivity(P, THRESHOLD), rtol=0, atol=1e-14)
+        errs.append(np.abs(gi - ge).max(axis=1))
+    # Interpolation error: second order in h (measured ratio about 4).
+    ratio = np.median(errs[0][errs[1] > 0] / errs[1][errs[1] > 0])
+    assert 3.0 < ratio < 5.5, ratio
+
+
+def test_bad_input_names_the_value() -> None:
+    m = _mission()
+    model = _model("dense")
+    with pytest.raises(TypeError, match="model must be a fitted commfield.ChannelModel"):
+        m.set_connectivity_model(object(), THRESHOLD)
+    with pytest.raises(NotFittedError):
+        m.set_connectivity_model(ChannelModel(), THRESHOLD)
+    with pytest.raises(ValueError, match="threshold must be a finite SNR in dB, got nan"):
+        m.set_connectivity_model(model, float("nan"))
+    with pytest.raises(ValueError, match="robot must be None .* got -1"):
+        m.set_connectivity_model(model, THRESHOLD, robot=-1)
+    with pytest.raises(ValueError, match=r"robot index must be in \[0, 2\), got 2"):
+        m.set_connectivity_model(model, THRESHOLD, robot=2)
+    with pytest.raises(ValueError, match="robot index"):
+        m.lambda_eval(3)
+    with pytest.raises(ValueError, match=r"controller.lambda_eval.*'exact', 'interpolated'"):
+        Scenario.from_dict({"controller": {"lambda_eval": "nearest"}})
+    # The predictor objects themselves are accepted, and one robot can be exact alone.
+    m.set_connectivity_model(model._fitted(), THRESHOLD, robot=1)
+    assert (m.lambda_eval(0), m.lambda_eval(1)) == ("interpolated", "exact")
+
+
+def test_scenario_key_defaults_and_toml() -> None:
+    sc = Scenario.paper()
+    assert sc.controller.lambda_eval == "interpolated"
+    # At its default the key is not written: earlier scenarios keep their TOML and run ids.
+    assert "lambda_eval" not in sc.to_toml()
+    ex = sc.replace(**{"controller.lambda_eval": "exact"})
+    assert 'lambda_eval = "exact"' in ex.to_toml(comments=False)
+    assert Scenario.from_toml(ex.to_toml()) == ex
+    assert Scenario.from_toml(sc.to_toml()) == sc
+
+
+class _Spy(core.Mission):  # type: ignore[misc]
+    """The kernel, remembering every set_connectivity_model call and the last instance."""
+
+    last: Any = None
+
+    def __init__(self, *a: Any, **k: Any) -> None:
+        super().__init__(*a, **k)
+        self.calls: list[tuple[int | None, Any]] = []
+        _Spy.last = self
+
+    def set_connectivity_model(
+        self, model: Any, threshold: float, robot: int | None = None
+    ) -> None:
+        self.calls.append((robot, model))
+        super().set_connectivity_model(model, threshold, robot)
+
+
+def _small(**over: Any) -> Scenario:
+    d = {
+        "workspace.size": [40.0, 40.0],
+        "channel.beta": 15.0,
+        "learning.sample_fraction": 0.01,
+        "robots.start": [[12.0, 12.0], [30.0, 30.0]],
+        "run.T": 30.0,
+    }
+    d.update(over)
+    return Scenario.paper().replace(**d)
+
+
+def _run_spied(
+    monkeypatch: pytest.MonkeyPatch, sc: Scenario, strategy: str = "aware", world: Any = None
+) -> Any:
+    monkeypatch.setattr(sim, "_kernel", lambda: (core.MissionConfig, _Spy))
+    _Spy.last = None
+    run = sim.run(sc, strategy=strategy, world=world)
+    return run, _Spy.last
+
+
+def test_exact_scenario_gives_each_robot_its_model(monkeypatch: pytest.MonkeyPatch) -> None:
+    sc = _small(**{"controller.lambda_eval": "exact"})
+    world = sim.build_world(sc)
+    run_e, m = _run_spied(monkeypatch, sc, world=world)
+    assert [r for r, _ in m.calls] == [0, 1]
+    assert all(model is world.model for _, model in m.calls)
+    assert [m.lambda_eval(k) for k in range(2)] == ["exact", "exact"]
+    # Oblivious and oracle do not plan on the learned channel: interpolated maps.
+    for name in ("oblivious", "oracle"):
+        _, mo = _run_spied(monkeypatch, sc.replace(strategy=name), name, world)
+        assert mo.calls == [] and mo.lambda_eval(0) == "interpolated"
+    # The default scenario runs interpolated, and the two runs differ.
+    sc_i = sc.replace(**{"controller.lambda_eval": "interpolated"})
+    run_i, mi = _run_spied(monkeypatch, sc_i, world=world)
+    assert mi.calls == [] and mi.lambda_eval(0) == "interpolated"
+    assert not np.array_equal(run_e.dataset["position"].values, run_i.dataset["position"].values)
+
+
+def test_online_learning_hands_each_robot_its_latest_model(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    sc = _small(
+        **{
+            "controller.lambda_eval": "exact",
+            "learning.channel_learning": "online",
+            "learning.online_every": 5.0,
+            "learning.online_latency": 1.0,
+            "learning.online_neighbors": 16,
+        }
+    )
+    run, m = _run_spied(monkeypatch, sc)
+    later = m.calls[2:]  # after the two of setup
+    assert {r for r, _ in later} == {0, 1}
+    for _, model in later:
+        assert isinstance(model, ChannelModel) and model.k_neighbors == 16
+        assert model.solver_ == "local"
+    # The robot's last model is what its controller reads at the end.
+    for k in (0, 1):
+        last = [model for r, model in later if r == k][-1]
+        q = np.asarray(m.positions())[k : k + 1]
+        lam, grad = m.lambda_at(q, k)
+        el, eg = last.connectivity(q, sc.channel.threshold, return_grad=True)
+        assert lam[0] == el[0] and np.array_equal(grad, eg)
+    assert run.dataset.attrs["n_steps"] == sc.n_steps
