@@ -32,7 +32,7 @@ import dataclasses
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -157,7 +157,7 @@ class TermsMission(core.Mission):  # type: ignore[misc]
     """The compiled kernel advanced one step at a time (the same run: it stops at the same
     events), keeping the disk sums (A, B) of Eq. (9) at each mode-1 robot after each step."""
 
-    rows: list[tuple[float, ...]] = []
+    rows: ClassVar[list[tuple[float, ...]]] = []
 
     def advance(self, max_steps: int) -> Any:
         for _ in range(max_steps):
