@@ -221,7 +221,9 @@ void register_mission(py::module_& m) {
           },
           py::arg("lambda_bar"), py::arg("grad_x"), py::arg("grad_y"), py::arg("robot") = py::none(),
           "The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every "
-          "robot (robot=None) or for one robot's own model")
+          "robot (robot=None) or for one robot's own model: the destination search (Eq. 12) "
+          "reads it, and the controller (Eq. 9) interpolates it at the robot's position (this "
+          "call undoes set_connectivity_model for those robots)")
       .def(
           "set_connectivity_model",
           [](Mission& self, const py::object& model, double threshold,

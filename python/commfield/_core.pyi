@@ -754,7 +754,11 @@ class Mission:
         """
     def lambda_at(self, points: typing.Any, robot: typing.SupportsInt | typing.SupportsIndex = 0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
-        (lam (n,), grad (n, 2)): the lambda_bar and gradient robot `robot` plans on, interpolated at the points
+        (lam (n,), grad (n, 2)): the lambda_bar and gradient robot `robot`'s controller reads at the points (interpolated from its map, or exact from its channel model)
+        """
+    def lambda_eval(self, k: typing.SupportsInt | typing.SupportsIndex) -> str:
+        """
+        How robot k's controller evaluates lambda_bar now: 'exact' (a channel model at its position) or 'interpolated' (the map of set_connectivity)
         """
     def modes(self) -> numpy.typing.NDArray[numpy.int64]:
         ...
@@ -766,7 +770,11 @@ class Mission:
         """
     def set_connectivity(self, lambda_bar: typing.Any, grad_x: typing.Any, grad_y: typing.Any, robot: typing.SupportsInt | typing.SupportsIndex | None = None) -> None:
         """
-        The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every robot (robot=None) or for one robot's own model
+        The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every robot (robot=None) or for one robot's own model: the destination search (Eq. 12) reads it, and the controller (Eq. 9) interpolates it at the robot's position (this call undoes set_connectivity_model for those robots)
+        """
+    def set_connectivity_model(self, model: typing.Any, threshold: typing.SupportsFloat | typing.SupportsIndex, robot: typing.SupportsInt | typing.SupportsIndex | None = None) -> None:
+        """
+        The controller (Eq. 9) of every robot (robot=None) or of one robot evaluates lambda_bar and its gradient with this channel model (a fitted ChannelModel, or a _core.Kriging / LocalKriging) at the robot's exact position, for the SNR threshold (dB), from now on; the destination search (Eq. 12) keeps the map of set_connectivity, and set_connectivity makes that map the controller's source again
         """
     def set_field(self, s: typing.Any) -> None:
         """

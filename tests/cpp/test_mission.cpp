@@ -10,10 +10,11 @@
 #include <string>
 #include <vector>
 
-#include "channel_data.hpp"
 #include "commfield/kriging.hpp"
 #include "commfield/local_kriging.hpp"
 #include "commfield/mission.hpp"
+// After the library's headers: it uses their types.
+#include "channel_data.hpp"
 #include "messages.hpp"
 
 using namespace commfield;
@@ -382,14 +383,18 @@ TEST(Mission, ControlIsTheGradientOfJ) {
 
 namespace {
 // Where the exact-control tests check f: at least 1 m from every sample (exact_data).
-const std::vector<std::pair<double, double>> kExactPoints = {{19.2, 16.4}, {16.1, 20.7}, {21.35, 19.05}};
+// The last is on fresh ground (P_l = 1 over its disk), where the connectivity term leads.
+const std::vector<std::pair<double, double>> kExactPoints = {
+    {19.2, 16.4}, {16.1, 20.7}, {21.35, 19.05}, {26.3, 11.7}};
 
 // f of Eq. (9) with the controller reading a channel predictor at the robot's exact position
 // (rho = 1): the central finite-difference gradient of J(xi) = lambda_bar(xi) A(xi), with
 // lambda_bar from the predictor's own connectivity() at each point, in free space.
+// The threshold is the predicted mean at the fresh point: lambda_bar = 1/2 there, its
+// gradient steepest.
 template <class Predictor>
-void expect_exact_control_is_gradient_of_J(const std::shared_ptr<const Predictor>& pred,
-                                           double threshold) {
+void expect_exact_control_is_gradient_of_J(const std::shared_ptr<const Predictor>& pred) {
+  const double threshold = pred->predict(pts({kExactPoints.back()})).mean(0);
   const Grid g(0.0, 0.0, 0.5, 80, 80);
   MissionConfig c = base_config(2);
   c.controller.rho = 1.0;
@@ -408,6 +413,7 @@ void expect_exact_control_is_gradient_of_J(const std::shared_ptr<const Predictor
   };
   auto J = [&](const Eigen::Vector2d& xi) { return lam(xi) * m.controller_terms(0, xi).A; };
   int checked = 0;
+  double share = 0.0;  // largest share of the connectivity term in f
   for (const auto& [x, y] : kExactPoints) {
     m.set_robots(pts({{x, y}, {30.0, 30.0}}), modes({0, 0}), pts({{0, 0}, {0, 0}}));
     const Eigen::Vector2d xi(x, y);
@@ -415,20 +421,21 @@ void expect_exact_control_is_gradient_of_J(const std::shared_ptr<const Predictor
     const double e = 1e-5;
     const Eigen::Vector2d ex(e, 0), ey(0, e);
     const Eigen::Vector2d fd((J(xi + ex) - J(xi - ex)) / (2 * e), (J(xi + ey) - J(xi - ey)) / (2 * e));
-    // Both terms of Eq. (9) matter here: the gradient of lambda_bar is far from zero.
     const auto v = m.lambda_at(pts({{x, y}}));
     const ControlTerms t = m.controller_terms(0, xi);
-    ASSERT_GT(v.grad.row(0).norm() * t.A, 0.05 * f.norm());
+    share = std::max(share, v.grad.row(0).norm() * t.A / f.norm());
     ASSERT_GT(f.norm(), 1e-2);
     EXPECT_LT((f - fd).norm(), 1e-6 * f.norm()) << f.transpose() << " vs " << fd.transpose();
     EXPECT_DOUBLE_EQ(v.lam(0), lam(xi));
     ++checked;
   }
-  EXPECT_EQ(checked, 3);
+  EXPECT_EQ(checked, 4);
+  // The check sees the gradient of lambda_bar, not only the sensing term.
+  EXPECT_GT(share, 0.5);
 }
 
 // 60 samples of the paper's channel on the 40 m x 40 m workspace, none within 1 m of the
-// points the test above checks; threshold near the predicted mean there.
+// points the test above checks.
 struct ExactData {
   Points X;
   Vector y;
@@ -455,14 +462,14 @@ ExactData exact_data() {
 TEST(Mission, ExactControlIsTheGradientOfJDense) {
   const ExactData d = exact_data();
   auto k = std::make_shared<const Kriging>(d.X, d.y, d.p, commfield::testing::kBase);
-  expect_exact_control_is_gradient_of_J<Kriging>(k, 36.0);
+  expect_exact_control_is_gradient_of_J<Kriging>(k);
 }
 
 TEST(Mission, ExactControlIsTheGradientOfJLocal) {
   // k = 60 of 60: one neighbour set everywhere, so J is smooth; the local code path.
   const ExactData d = exact_data();
   auto k = std::make_shared<const LocalKriging>(d.X, d.y, d.p, commfield::testing::kBase, 60);
-  expect_exact_control_is_gradient_of_J<LocalKriging>(k, 36.0);
+  expect_exact_control_is_gradient_of_J<LocalKriging>(k);
 }
 
 TEST(Mission, ConnectivitySourceFollowsTheLastCall) {
