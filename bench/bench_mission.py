@@ -49,9 +49,11 @@ import commfield.simulation as sim
 from commfield.scenario import Scenario
 
 
-def kernel_alone(world: Any, n_steps: int, repeat: int, exact: bool = False) -> dict[str, Any]:
+def kernel_alone(
+    world: Any, n_steps: int, repeat: int, exact: bool = False, model: Any = None
+) -> dict[str, Any]:
     """Rate of Mission.advance with every robot in mode 1 (best of ``repeat``); ``exact``:
-    Eq. (9) evaluates the world's channel model at the robots' positions."""
+    Eq. (9) evaluates the channel model (default the world's) at the robots' positions."""
     sc = world.scenario
     best = np.inf
     steps = 0
@@ -67,7 +69,7 @@ def kernel_alone(world: Any, n_steps: int, repeat: int, exact: bool = False) -> 
             world.lambda_bar, world.lambda_grad[..., 0].copy(), world.lambda_grad[..., 1].copy()
         )
         if exact:
-            m.set_connectivity_model(world.model, sc.channel.threshold)
+            m.set_connectivity_model(model or world.model, sc.channel.threshold)
         starts = np.array(sc.robots.start, dtype=np.float64)
         m.set_robots(starts, np.ones(len(starts), dtype=np.int32), starts)
         inside = 0.0
@@ -203,20 +205,26 @@ def lambda_eval_error(world: Any) -> dict[str, Any]:
     gn = np.linalg.norm(ge, axis=1)
     sig = gn > 1e-6  # where the connectivity term can matter (rho |grad| A above eps1 ~ 1)
     g_rel = np.linalg.norm(gi - ge, axis=1)[sig] / gn[sig]
-    fn = np.linalg.norm(fe, axis=1)
-    f_rel = np.linalg.norm(fi - fe, axis=1)[fn > 0] / fn[fn > 0]
-    flips = np.sign(fi) != np.sign(fe)
-    worst = int(np.argmax(np.linalg.norm(fi - fe, axis=1)))
+    fn, fin = np.linalg.norm(fe, axis=1), np.linalg.norm(fi, axis=1)
+    # Where the controller acts on f (Eq. 8: ||f|| >= eps1 under either evaluation).
+    acts = np.maximum(fn, fin) >= sc.controller.eps1
+    f_rel = np.linalg.norm(fi - fe, axis=1)[acts & (fn > 0)] / fn[acts & (fn > 0)]
+    flips = (np.sign(fi) != np.sign(fe)) & acts[:, None]
+    worst = int(
+        np.argmax(np.where(acts, np.linalg.norm(fi - fe, axis=1) / np.maximum(fn, 1e-300), 0))
+    )
     return dict(
         n=len(R),
         lam_abs=np.abs(li - le),
         n_sig=int(sig.sum()),
         g_rel=g_rel,
+        n_acts=int(acts.sum()),
         f_rel=f_rel,
         flips_x=int(flips[:, 0].sum()),
         flips_y=int(flips[:, 1].sum()),
         flips_any=int(flips.any(axis=1).sum()),
-        reversed=int((np.sum(fi * fe, axis=1) < 0).sum()),
+        reversed=int((acts & (np.sum(fi * fe, axis=1) < 0)).sum()),
+        stall_differs=int(((fn < sc.controller.eps1) != (fin < sc.controller.eps1)).sum()),
         worst=(int(R[worst, 0]), P[worst], fi[worst], fe[worst]),
     )
 
@@ -239,14 +247,18 @@ def lambda_eval_main(quick: bool) -> int:
     print(
         f"  gradient, relative error (|grad| > 1e-6 1/m, {e['n_sig']} positions): {_quantiles(e['g_rel'])}"
     )
-    print(f"  f of Eq. (9), relative error: {_quantiles(e['f_rel'])}")
     print(
-        f"  sign flips of f: x {e['flips_x']}, y {e['flips_y']}, either {e['flips_any']} of {e['n']};"
-        f" f reversed (f_interp . f_exact < 0): {e['reversed']}"
+        f"  where the controller acts (||f|| >= eps1 either way, {e['n_acts']} positions):\n"
+        f"  f of Eq. (9), relative error: {_quantiles(e['f_rel'])}"
+    )
+    print(
+        f"  sign flips of f: x {e['flips_x']}, y {e['flips_y']}, either {e['flips_any']} of "
+        f"{e['n_acts']}; f reversed (f_interp . f_exact < 0): {e['reversed']}; "
+        f"stall decision (||f|| < eps1) differs at {e['stall_differs']} of {e['n']}"
     )
     k, q, fi, fe = e["worst"]
     print(
-        f"  largest difference: robot {k} at ({q[0]:.2f}, {q[1]:.2f}): f interpolated "
+        f"  largest relative difference: robot {k} at ({q[0]:.2f}, {q[1]:.2f}): f interpolated "
         f"[{fi[0]:.3g}, {fi[1]:.3g}], exact [{fe[0]:.3g}, {fe[1]:.3g}]"
     )
     rows = {}
@@ -265,8 +277,28 @@ def lambda_eval_main(quick: bool) -> int:
             print(
                 f"  {name}: {res['robot_steps']} robot-steps in {res['seconds']:.4g} s = {rate:,.0f} /s"
             )
+    from commfield.model import ChannelModel
+
+    ch = paper.channel
+    local = ChannelModel.from_params(
+        world.model.params_,
+        world.samples,
+        world.sample_snr_db,
+        ch.base,
+        ch.base_height,
+        solver="local",
+    )
+    al = kernel_alone(world, 5_000 if quick else 20_000, repeat, exact=True, model=local)
+    al["rate"] = al["robot_steps"] / al["seconds"]
+    print(
+        f"  core advance alone, mode 1, exact with local kriging (k = {local.k_neighbors}): "
+        f"{al['robot_steps']} robot-steps in {al['seconds']:.4g} s = {al['rate']:,.0f} /s"
+    )
     bi, ai = rows["interpolated"]
     be, ae = rows["exact"]
+    print(
+        f"exact (local kriging) / interpolated, core advance alone: {al['rate'] / ai['rate']:.3f}"
+    )
     print(f"exact / interpolated, Python-driven paper run: {be['rate'] / bi['rate']:.3f}")
     print(f"exact / interpolated, core advance alone (all mode 1): {ae['rate'] / ai['rate']:.3f}")
     return 0
