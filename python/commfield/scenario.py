@@ -103,18 +103,18 @@ def _param(
     lt: float | None = None,
     le: float | None = None,
     choices: tuple[str, ...] | None = None,
-    omit_default: bool = False,
+    hidden: bool = False,
 ) -> Any:
     """A scenario parameter: default, one-line doc, unit and the allowed values.
 
     ``kind`` is one of ``float``, ``int``, ``str``, ``bool``, ``xy`` (an (x, y) pair of
     floats) or ``xy_list`` (a non-empty list of pairs); the bounds apply to numbers and
-    to each coordinate of pairs. ``omit_default``: :meth:`Scenario.to_toml` writes the key
-    only when it differs from its default — for a key added later whose default keeps the
-    earlier behaviour, so that the TOML of every earlier scenario (and with it its run id
-    and the scenario recorded in its runs) stays the same.
+    to each coordinate of pairs. A ``hidden`` key is written by :meth:`Scenario.to_toml`
+    only when it differs from its default (a later key whose default keeps the earlier
+    behaviour: earlier scenarios keep their TOML, their run ids and recorded scenarios).
     """
     meta = {
+        "hidden": hidden,
         "doc": doc,
         "unit": unit,
         "kind": kind,
@@ -123,7 +123,6 @@ def _param(
         "lt": lt,
         "le": le,
         "choices": choices,
-        "omit_default": omit_default,
     }
     return _field(default=default, metadata=meta)
 
@@ -428,7 +427,7 @@ class ControllerSection(_Section):
         "paper run's choice, its error in README.md). Planners on the learned channel only",
         kind="str",
         choices=("exact", "interpolated"),
-        omit_default=True,
+        hidden=True,
     )
 
 
@@ -778,7 +777,7 @@ class Scenario:
             sec = getattr(self, name)
             for f in fields(typ):
                 value = getattr(sec, f.name)
-                if f.metadata["omit_default"] and value == f.default:
+                if f.metadata["hidden"] and value == f.default:
                     continue
                 emit(f.name, value, dict(f.metadata))
         return "\n".join(lines) + "\n"
