@@ -13,7 +13,7 @@ A :class:`Scenario` is a frozen tree of dataclasses, one per TOML section::
     [sensing]    alpha, dmax, P0
     [controller] kappa1, kappa2, rho, eps1, Pbar, varsigma, speed_limit, arrive_tol,
                  switching, wait_distance, wait_check, stall_window, stall_distance,
-                 max_wait
+                 max_wait, lambda_eval
     [robots]     start, footprint
     [field]      kind, seed, n_bumps, amplitude, width_min, width_max, mean, variance,
                  length, path
@@ -582,6 +582,16 @@ class ControllerSection(_Section):
         "began waiting, goes to the best unexplored cell at least wait_distance away",
         "s",
         gt=0,
+    )
+    lambda_eval: str = _param(
+        "interpolated",
+        "how Eq. (9) gets lambda-bar and its gradient at a robot: 'exact' = the robot's "
+        "channel model (its latest, with online learning) at its position each step; "
+        "'interpolated' = bilinear interpolation of the cell-centre maps (faster; the "
+        "paper run's choice, its error in README.md). Planners on the learned channel only",
+        kind="str",
+        choices=("exact", "interpolated"),
+        hidden=True,
     )
 
 
