@@ -3,8 +3,11 @@
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 
+#include <memory>
+
 #include "commfield/kriging.hpp"
 #include "commfield/local_kriging.hpp"
+#include "commfield/trend.hpp"
 #include "common.hpp"
 
 namespace py = pybind11;
@@ -14,18 +17,22 @@ using commfield::bindings::def_predictor_methods;
 void register_kriging(py::module_& m) {
   py::class_<Kriging> kriging(m, "Kriging", "Eq. (4) prediction conditioned on SNR samples");
   kriging
-      .def(py::init<PointsRef, VectorRef, const ChannelParams&, const Base&>(), py::arg("X"),
-           py::arg("y"), py::arg("params"), py::arg("base"),
-           py::call_guard<py::gil_scoped_release>())
+      .def(py::init([](PointsRef X, VectorRef y, const ChannelParams& p, const Base& b,
+                       std::shared_ptr<TrendCovariates> c) { return Kriging(X, y, p, b, c); }),
+           py::arg("X"), py::arg("y"), py::arg("params"), py::arg("base"),
+           py::arg("covariates") = py::none(), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("size", &Kriging::size);
   def_predictor_methods(kriging);
 
   py::class_<LocalKriging> local(m, "LocalKriging",
                                  "Eq. (4) prediction from the k nearest samples of each query");
   local
-      .def(py::init<PointsRef, VectorRef, const ChannelParams&, const Base&, int>(), py::arg("X"),
-           py::arg("y"), py::arg("params"), py::arg("base"), py::arg("k"),
-           py::call_guard<py::gil_scoped_release>())
+      .def(py::init([](PointsRef X, VectorRef y, const ChannelParams& p, const Base& b, int k,
+                       std::shared_ptr<TrendCovariates> c) {
+             return LocalKriging(X, y, p, b, k, c);
+           }),
+           py::arg("X"), py::arg("y"), py::arg("params"), py::arg("base"), py::arg("k"),
+           py::arg("covariates") = py::none(), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("size", &LocalKriging::size)
       .def_property_readonly("neighbours", &LocalKriging::neighbours)
       .def_property_readonly("last_factorizations", &LocalKriging::last_factorizations);

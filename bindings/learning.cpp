@@ -5,9 +5,12 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <memory>
+
 #include "commfield/learning.hpp"
 #include "commfield/likelihood.hpp"
 #include "commfield/sparse.hpp"
+#include "commfield/trend.hpp"
 #include "common.hpp"
 
 namespace py = pybind11;
@@ -19,25 +22,38 @@ namespace {
 
 void register_likelihoods(py::module_& m) {
   py::class_<Likelihood>(m, "Likelihood", "Gaussian log-likelihood of SNR samples")
-      .def(py::init<PointsRef, VectorRef, const Base&>(), py::arg("X"), py::arg("y"),
-           py::arg("base"), py::call_guard<py::gil_scoped_release>())
+      .def(py::init([](PointsRef X, VectorRef y, const Base& b,
+                       std::shared_ptr<TrendCovariates> c) {
+             return std::make_unique<Likelihood>(X, y, b, c);
+           }),
+           py::arg("X"), py::arg("y"), py::arg("base"), py::arg("covariates") = py::none(),
+           py::call_guard<py::gil_scoped_release>())
+      .def_property_readonly("trend_size", &Likelihood::trend_size, "2 + k")
+      .def_property_readonly("gamma", &Likelihood::gamma, "the trend's columns at the samples")
       .def(
           "profiled",
           [](const Likelihood& l, const Eigen::Vector3d& theta) {
             Eigen::Vector3d g;
-            Eigen::Vector2d t;
+            Vector t;
             const double v = released([&] { return l.profiled(theta, &g, &t); });
             return py::make_tuple(v, g, t);
           },
-          py::arg("theta"), "(loglik, grad, trend) at theta = log(zeta2, beta, omega2)")
+          py::arg("theta"),
+          "(loglik, grad, trend (K_PL, n_PL, c...)) at theta = log(zeta2, beta, omega2)")
       .def(
           "full",
           [](const Likelihood& l, const ChannelParams& p) {
-            Vector5 g;
+            Vector g;
             const double v = released([&] { return l.full(p, &g); });
             return py::make_tuple(v, g);
           },
-          py::arg("params"), "(loglik, grad in K_PL, n_PL, zeta2, beta, omega2)");
+          py::arg("params"), "(loglik, grad in K_PL, n_PL, c..., zeta2, beta, omega2)")
+      .def(
+          "observed_information",
+          [](const Likelihood& l, const ChannelParams& p) {
+            return released([&] { return l.observed_information(p); });
+          },
+          py::arg("params"), "minus the Hessian of full in (K_PL, n_PL, c..., zeta2, beta, omega2)");
 
   py::class_<SparseLikelihood>(m, "SparseLikelihood",
                                "Gaussian log-likelihood with a tapered sparse covariance (CHOLMOD)")
@@ -115,7 +131,8 @@ void register_reports(py::module_& m) {
                     "names of the parameters at a bound")
       .def_readonly("message", &FitReport::message)
       .def_readonly("stderr", &FitReport::stderr_,
-                    "standard errors of (K_PL, n_PL, zeta2, beta, omega2); NaN: not available");
+                    "standard errors of (K_PL, n_PL, c..., zeta2, beta, omega2); NaN: not "
+                    "available");
 
   py::class_<FitResult>(m, "FitResult", "A fit's parameters and report")
       .def_readonly("params", &FitResult::params)
@@ -136,14 +153,21 @@ void register_learning(py::module_& m) {
   register_likelihoods(m);
   register_options(m);
   register_reports(m);
-  m.def("fit_mle", &fit_mle, py::arg("X"), py::arg("y"), py::arg("base"),
-        py::arg_v("options", MleOptions{}, "MleOptions()"),
-        py::call_guard<py::gil_scoped_release>(),
-        "Maximum-likelihood channel fit (Eq. 4's parameters, trend by GLS)");
-  m.def("fit_wls", &fit_wls, py::arg("X"), py::arg("y"), py::arg("base"),
-        py::arg_v("options", WlsOptions{}, "WlsOptions()"),
-        py::call_guard<py::gil_scoped_release>(),
-        "The authors' weighted least-squares channel fit");
+  m.def(
+      "fit_mle",
+      [](PointsRef X, VectorRef y, const Base& b, const MleOptions& o,
+         std::shared_ptr<TrendCovariates> c) { return fit_mle(X, y, b, o, c); },
+      py::arg("X"), py::arg("y"), py::arg("base"),
+      py::arg_v("options", MleOptions{}, "MleOptions()"), py::arg("covariates") = py::none(),
+      py::call_guard<py::gil_scoped_release>(),
+      "Maximum-likelihood channel fit (Eq. 4's parameters, trend by GLS)");
+  m.def(
+      "fit_wls",
+      [](PointsRef X, VectorRef y, const Base& b, const WlsOptions& o,
+         std::shared_ptr<TrendCovariates> c) { return fit_wls(X, y, b, o, c); },
+      py::arg("X"), py::arg("y"), py::arg("base"),
+      py::arg_v("options", WlsOptions{}, "WlsOptions()"), py::arg("covariates") = py::none(),
+      py::call_guard<py::gil_scoped_release>(), "The authors' weighted least-squares channel fit");
   m.def("fit_mle_sparse", &fit_mle_sparse, py::arg("X"), py::arg("y"), py::arg("base"),
         py::arg_v("options", SparseMleOptions{}, "SparseMleOptions()"),
         py::call_guard<py::gil_scoped_release>(),

@@ -1,6 +1,7 @@
 #include "commfield/channel.hpp"
 
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 #include "commfield/validation.hpp"
@@ -13,6 +14,13 @@ void ChannelParams::validate() const {
   require_positive("zeta2", zeta2);
   require_positive("beta", beta);
   require_nonnegative("omega2", omega2);
+  for (Eigen::Index k = 0; k < trend_extra.size(); ++k)
+    if (!std::isfinite(trend_extra(k))) {
+      std::ostringstream m;
+      m << "trend coefficient " << k << " (of the extra covariates) must be finite, got "
+        << trend_extra(k);
+      throw std::invalid_argument(m.str());
+    }
 }
 
 void Base::validate() const {

@@ -4,8 +4,10 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "commfield/validation.hpp"
+#include "trend_mean.hpp"
 #include "lapack.hpp"
 
 namespace commfield {
@@ -23,10 +25,12 @@ Eigen::Index Kriging::block_size() const {
                                   4096);
 }
 
-Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Base& base)
-    : params_(params), base_(base) {
+Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Base& base,
+                 std::shared_ptr<const TrendCovariates> covariates)
+    : params_(params), base_(base), covariates_(std::move(covariates)) {
   params.validate();
   base.validate();
+  require_trend_size(params, covariates_.get());
   require_samples(X, y, 1, "kriging");
   const Eigen::Index m = X.rows();
   x_ = X.col(0).array();
@@ -65,6 +69,7 @@ Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Ba
   Vector r(m);
   for (Eigen::Index i = 0; i < m; ++i)
     r(i) = y(i) - params.K_PL - params.n_PL * base.gamma2(x_(i), y_(i));
+  if (covariates_) r -= covariates_->values(X) * params.trend_extra;
   alpha_ = chol.triangularView<Eigen::Lower>().solve(r);
   chol.triangularView<Eigen::Lower>().transpose().solveInPlace(alpha_);
   // Prediction multiplies by L^{-1} (a triangular product, faster than a solve).
@@ -146,6 +151,7 @@ void Kriging::eval(PointsRef Q, double* mean, double* var, Points* gmean, Points
   const Eigen::Index n = Q.rows(), bs = block_size();
   for (Eigen::Index k0 = 0; k0 < n; k0 += bs)
     eval_block<kGrad>(Q, k0, std::min(bs, n - k0), mean, var, gmean, gvar, singular);
+  if (covariates_) detail::add_covariate_trend<kGrad>(*covariates_, params_.trend_extra, Q, mean, gmean);
 }
 
 Prediction Kriging::predict(PointsRef Q) const {

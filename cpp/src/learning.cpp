@@ -11,6 +11,7 @@
 #include <nlopt.hpp>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include <Eigen/Dense>
 
@@ -24,8 +25,8 @@ constexpr Eigen::Index kExploreSize = 400;  // samples used to explore the start
 
 double residual_variance(const Likelihood& lik) {
   Vector res;
-  lik.ols_trend(&res);
-  const double s2 = res.squaredNorm() / std::max<Eigen::Index>(1, res.size() - 2);
+  lik.ols_coefficients(&res);
+  const double s2 = res.squaredNorm() / std::max<Eigen::Index>(1, res.size() - lik.trend_size());
   if (!(s2 > 0.0))
     throw std::invalid_argument(
         "the samples have no variation about the path-loss trend: nothing to learn about "
@@ -68,15 +69,18 @@ Eigen::Vector3d clip(const Eigen::Vector3d& v, const Eigen::Vector3d& lo, const 
 
 }  // namespace
 
-Vector5 standard_errors(const Likelihood& lik, const ChannelParams& p,
-                        const std::vector<bool>& fixed, std::string* message) {
-  Vector5 se = Vector5::Constant(kNaN);
+Vector standard_errors(const Likelihood& lik, const ChannelParams& p,
+                       const std::vector<bool>& fixed, std::string* message) {
+  const int np = lik.n_params();
+  if (static_cast<int>(fixed.size()) != np)
+    throw std::invalid_argument("standard_errors: `fixed` needs one flag per parameter");
+  Vector se = Vector::Constant(np, kNaN);
   std::vector<int> free;
-  for (int k = 0; k < 5; ++k)
+  for (int k = 0; k < np; ++k)
     if (!fixed[k]) free.push_back(k);
   if (free.empty()) return se;
   const int nf = static_cast<int>(free.size());
-  const Matrix5 info = lik.observed_information(p);  // analytic: no finite differences
+  const Matrix info = lik.observed_information(p);  // analytic: no finite differences
   Matrix h(nf, nf);
   for (int a = 0; a < nf; ++a)
     for (int b = 0; b < nf; ++b) h(b, a) = info(free[b], free[a]);
@@ -90,10 +94,11 @@ Vector5 standard_errors(const Likelihood& lik, const ChannelParams& p,
   return se;
 }
 
-FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& opt) {
+FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& opt,
+                  std::shared_ptr<const TrendCovariates> covariates) {
   if (opt.n_starts < 1) throw std::invalid_argument("n_starts must be at least 1");
   if (opt.max_evaluations < 10) throw std::invalid_argument("max_evaluations must be at least 10");
-  const Likelihood lik(X, y, base);
+  const Likelihood lik(X, y, base, covariates);
   const double s2 = residual_variance(lik);
   const double diam = lik.diameter();
   Eigen::Vector3d lo, hi;
@@ -106,7 +111,7 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
     starts.emplace_back(opt.start.array().log());
   if (static_cast<int>(starts.size()) < opt.n_starts) {
     try {
-      const FitResult w = fit_wls(X, y, base);
+      const FitResult w = fit_wls(X, y, base, WlsOptions{}, covariates);
       starts.emplace_back(std::log(w.params.zeta2), std::log(w.params.beta),
                           std::log(std::max(w.params.omega2, 0.05 * s2)));
     } catch (const std::exception&) {
@@ -130,7 +135,7 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   if (m > kExploreSize) {
     const detail::Subsample s = detail::strided(X, y, kExploreSize);
     try {
-      sub = std::make_unique<Likelihood>(s.X, s.y, base);
+      sub = std::make_unique<Likelihood>(s.X, s.y, base, covariates);
     } catch (const std::invalid_argument&) {
       sub.reset();  // a degenerate subsample: explore on all the data
     }
@@ -189,23 +194,24 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
     throw std::domain_error("maximum likelihood failed from every start: the covariance was "
                             "never positive definite; check for duplicate positions");
 
-  Eigen::Vector2d trend;
+  Vector trend;
   lik.profiled(best.theta, nullptr, &trend);
   const Eigen::Vector3d c = best.theta.array().exp();
+  const int nt = lik.trend_size();
   FitResult out;
-  out.params = ChannelParams{trend(0), trend(1), c(0), c(1), c(2)};
+  out.params = ChannelParams{trend(0), trend(1), c(0), c(1), c(2), trend.tail(nt - 2)};
   FitReport& rep = out.report;
   rep.method = "mle";
   rep.log_likelihood = ll;
   rep.n_evaluations = evaluations;
   const double pg = projected_gradient_norm(g, best.theta, llo, lhi);
   rep.converged = pg <= 1e-3;
-  std::vector<bool> fixed(5, false);
+  std::vector<bool> fixed(static_cast<std::size_t>(lik.n_params()), false);
   for (int k = 0; k < 3; ++k) {
     const double tol = 1e-6 * std::max(1.0, std::abs(llo(k)));
     if (best.theta(k) <= llo(k) + tol || best.theta(k) >= lhi(k) - tol) {
       rep.bounds_binding.emplace_back(kCovNames[k]);
-      fixed[2 + k] = true;
+      fixed[static_cast<std::size_t>(nt + k)] = true;
     }
   }
   std::ostringstream msg;
@@ -219,12 +225,14 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   return out;
 }
 
-FitResult fit_wls(PointsRef X, VectorRef y, const Base& base, const WlsOptions& opt) {
+FitResult fit_wls(PointsRef X, VectorRef y, const Base& base, const WlsOptions& opt,
+                  std::shared_ptr<const TrendCovariates> covariates) {
   if (opt.n_bins < 2) throw std::invalid_argument("n_bins must be at least 2");
   if (opt.min_pairs < 1) throw std::invalid_argument("min_pairs must be at least 1");
-  const Likelihood lik(X, y, base);
+  const Likelihood lik(X, y, base, std::move(covariates));
   Vector e;
-  const Eigen::Vector2d th = lik.ols_trend(&e);
+  const Vector th = lik.ols_coefficients(&e);
+  const int nt = lik.trend_size();
   const Eigen::Index m = e.size();
   const double s2 = residual_variance(lik);
   const Matrix& d = lik.distances();
@@ -292,18 +300,27 @@ FitResult fit_wls(PointsRef X, VectorRef y, const Base& base, const WlsOptions& 
     rep.bounds_binding.emplace_back("omega2");
     msg << " residual power below zeta2: omega2 clipped to 0;";
   }
-  out.params = ChannelParams{th(0), th(1), zeta2, beta, omega2};
+  out.params = ChannelParams{th(0), th(1), zeta2, beta, omega2, th.tail(nt - 2)};
   rep.log_likelihood = lik.full(out.params);
   rep.n_evaluations = 1;
   rep.converged = true;
   // Naive standard errors: OLS for the trend (ignoring residual correlation) and the
   // weighted regression's for (ln zeta2, -1/beta), by the delta method.
-  const Eigen::Matrix2d ols = (lik.gamma().transpose() * lik.gamma()).inverse() * s2;
   const Vector res = bw - aw * coef;
   const double sig2 = nb > 2 ? res.squaredNorm() / (nb - 2) : kNaN;
   const Eigen::Matrix2d creg = ata.inverse() * sig2;
-  rep.stderr_ << std::sqrt(ols(0, 0)), std::sqrt(ols(1, 1)), zeta2 * std::sqrt(creg(0, 0)),
-      coef(1) < 0 ? std::sqrt(creg(1, 1)) / (coef(1) * coef(1)) : kNaN, kNaN;
+  const double se_zeta2 = zeta2 * std::sqrt(creg(0, 0));
+  const double se_beta = coef(1) < 0 ? std::sqrt(creg(1, 1)) / (coef(1) * coef(1)) : kNaN;
+  if (nt == 2) {  // exactly as before covariates
+    const Eigen::Matrix2d ols = (lik.gamma().transpose() * lik.gamma()).inverse() * s2;
+    rep.stderr_ << std::sqrt(ols(0, 0)), std::sqrt(ols(1, 1)), se_zeta2, se_beta, kNaN;
+  } else {
+    const Matrix gg = lik.gamma().transpose() * lik.gamma();
+    const Matrix ols = gg.ldlt().solve(Matrix::Identity(nt, nt)) * s2;
+    rep.stderr_.resize(nt + 3);
+    rep.stderr_.head(nt) = ols.diagonal().cwiseSqrt();
+    rep.stderr_.tail(3) << se_zeta2, se_beta, kNaN;
+  }
   msg << " standard errors are naive (OLS trend, binned regression), omega2 has none";
   rep.message = msg.str();
   (void)s2;

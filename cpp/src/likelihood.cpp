@@ -1,7 +1,10 @@
 #include "commfield/likelihood.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <utility>
 #include <sstream>
 #include <stdexcept>
 
@@ -16,12 +19,15 @@ namespace {
 constexpr double kLog2Pi = 1.8378770664093453;
 }
 
-Likelihood::Likelihood(PointsRef X, VectorRef y, const Base& base) {
+Likelihood::Likelihood(PointsRef X, VectorRef y, const Base& base,
+                       std::shared_ptr<const TrendCovariates> covariates)
+    : X_(X), base_(base), covariates_(std::move(covariates)) {
   base.validate();
   require_samples(X, y, 3, "channel learning");
   const Eigen::Index m = X.rows();
+  const int k = covariates_ ? covariates_->size() : 0;
   y_ = y;
-  gamma_.resize(m, 2);
+  gamma_.resize(m, 2 + k);
   dist_.resize(m, m);
   for (Eigen::Index i = 0; i < m; ++i) {
     gamma_(i, 0) = 1.0;
@@ -33,23 +39,62 @@ Likelihood::Likelihood(PointsRef X, VectorRef y, const Base& base) {
   if (!(dist_.maxCoeff() > 0.0))
     throw std::invalid_argument("all samples are at one position: the channel cannot be learned");
   // The path-loss trend needs samples at two or more distances from the base.
-  const Eigen::Matrix2d g = gamma_.transpose() * gamma_;
+  const Eigen::Matrix2d g = gamma_.leftCols(2).transpose() * gamma_.leftCols(2);
   const double spread = gamma_.col(1).maxCoeff() - gamma_.col(1).minCoeff();
   if (!(spread > 1e-9) || !(std::abs(g.determinant()) > 0.0))
     throw std::invalid_argument(
         "all samples are at the same distance from the base: the path loss (K_PL, n_PL) "
         "cannot be learned");
+  if (k > 0) {
+    gamma_.rightCols(k) = covariates_->values(X);
+    // Each covariate must add a direction the columns before it do not span (relative to
+    // the column's own size), or the GLS trend is not identified.
+    const auto names = covariates_->names();
+    for (int c = 2; c < 2 + k; ++c) {
+      const Matrix head = gamma_.leftCols(c);
+      const Vector col = gamma_.col(c);
+      const Vector res = col - head * head.colPivHouseholderQr().solve(col);
+      const double scale = std::max(col.norm(), std::sqrt(static_cast<double>(m)));
+      if (!(res.norm() > 1e-8 * scale)) {
+        std::ostringstream s;
+        s << "trend covariate '" << names[static_cast<std::size_t>(c - 2)]
+          << "' is a combination of the columns before it over the " << m
+          << " samples (constant, all zero, or as K_PL and n_PL): its coefficient cannot be "
+             "learned; leave it out (e.g. nlos needs samples both in and out of line of "
+             "sight)";
+        throw std::invalid_argument(s.str());
+      }
+    }
+  }
 }
 
 Eigen::Vector2d Likelihood::ols_trend(Vector* residuals) const {
-  const Eigen::Vector2d th = gamma_.colPivHouseholderQr().solve(y_);
+  if (trend_size() == 2) {  // exactly as before covariates
+    const Eigen::Vector2d th = gamma_.colPivHouseholderQr().solve(y_);
+    if (residuals) *residuals = y_ - gamma_ * th;
+    return th;
+  }
+  const Matrix pl = gamma_.leftCols(2);
+  const Eigen::Vector2d th = pl.colPivHouseholderQr().solve(y_);
+  if (residuals) *residuals = y_ - pl * th;
+  return th;
+}
+
+Vector Likelihood::ols_coefficients(Vector* residuals) const {
+  if (trend_size() == 2) {
+    const Eigen::Vector2d th = ols_trend(residuals);
+    return th;
+  }
+  const Vector th = gamma_.colPivHouseholderQr().solve(y_);
   if (residuals) *residuals = y_ - gamma_ * th;
   return th;
 }
 
+template <int P>
 double Likelihood::evaluate(double zeta2, double beta, double omega2,
-                            const Eigen::Vector2d* trend_in, Eigen::Vector2d* trend_out,
-                            Eigen::Vector3d* grad_cov, Eigen::Vector2d* grad_trend) const {
+                            const Eigen::Matrix<double, P, 1>* trend_in,
+                            Eigen::Matrix<double, P, 1>* trend_out, Eigen::Vector3d* grad_cov,
+                            Eigen::Matrix<double, P, 1>* grad_trend) const {
   const Eigen::Index m = size();
   const lapack::ScopedThreads threads(m < lapack::kSerialSize);
   Matrix r = (-dist_.array() / beta).exp().matrix();  // correlation
@@ -59,7 +104,7 @@ double Likelihood::evaluate(double zeta2, double beta, double omega2,
   const auto tri = l.triangularView<Eigen::Lower>();
   const Matrix a = tri.solve(gamma_);  // whitened trend regressors
   const Vector b = tri.solve(y_);
-  Eigen::Vector2d th;
+  Eigen::Matrix<double, P, 1> th;
   if (trend_in) {
     th = *trend_in;
   } else {
@@ -101,35 +146,93 @@ double Likelihood::evaluate(double zeta2, double beta, double omega2,
 }
 
 double Likelihood::profiled(const Eigen::Vector3d& theta, Eigen::Vector3d* grad,
-                            Eigen::Vector2d* trend) const {
+                            Vector* trend) const {
   const Eigen::Vector3d p = theta.array().exp();
-  const double ll = evaluate(p(0), p(1), p(2), nullptr, trend, grad, nullptr);
+  double ll;
+  if (trend_size() == 2) {  // the paper's trend: fixed-size algebra, as before covariates
+    Eigen::Vector2d t;
+    ll = evaluate<2>(p(0), p(1), p(2), nullptr, trend ? &t : nullptr, grad, nullptr);
+    if (trend) *trend = t;
+  } else {
+    ll = evaluate<Eigen::Dynamic>(p(0), p(1), p(2), nullptr, trend, grad, nullptr);
+  }
   if (grad) *grad = grad->cwiseProduct(p);  // d/d ln x = x d/dx
   return ll;
 }
 
 double Likelihood::full(const ChannelParams& p, Vector5* grad) const {
   p.validate();
+  require_trend_size(p, covariates_.get());
+  if (trend_size() != 2)
+    throw std::invalid_argument("Likelihood::full with a Vector5 gradient has no covariates");
   const Eigen::Vector2d th(p.K_PL, p.n_PL);
-  if (!grad) return evaluate(p.zeta2, p.beta, p.omega2, &th, nullptr, nullptr, nullptr);
+  if (!grad) return evaluate<2>(p.zeta2, p.beta, p.omega2, &th, nullptr, nullptr, nullptr);
   Eigen::Vector3d gc;
   Eigen::Vector2d gt;
-  const double ll = evaluate(p.zeta2, p.beta, p.omega2, &th, nullptr, &gc, &gt);
+  const double ll = evaluate<2>(p.zeta2, p.beta, p.omega2, &th, nullptr, &gc, &gt);
   *grad << gt(0), gt(1), gc(0), gc(1), gc(2);
   return ll;
 }
 
-Matrix5 Likelihood::observed_information(const ChannelParams& p) const {
+double Likelihood::full(const ChannelParams& p, Vector* grad) const {
   p.validate();
+  require_trend_size(p, covariates_.get());
+  if (trend_size() == 2) {
+    if (!grad) return full(p, static_cast<Vector5*>(nullptr));
+    Vector5 g;
+    const double ll = full(p, &g);
+    *grad = g;
+    return ll;
+  }
+  const Vector th = trend_coefficients(p);
+  const int t = trend_size();
+  if (!grad) return evaluate<Eigen::Dynamic>(p.zeta2, p.beta, p.omega2, &th, nullptr, nullptr,
+                                             nullptr);
+  Eigen::Vector3d gc;
+  Vector gt;
+  const double ll = evaluate<Eigen::Dynamic>(p.zeta2, p.beta, p.omega2, &th, nullptr, &gc, &gt);
+  grad->resize(t + 3);
+  grad->head(t) = gt;
+  grad->tail(3) = gc;
+  return ll;
+}
+
+Matrix Likelihood::observed_information(const ChannelParams& p) const {
+  p.validate();
+  require_trend_size(p, covariates_.get());
+  if (trend_size() == 2) {
+    Matrix5 h;
+    information<2>(p, h);
+    return h;
+  }
+  Matrix h(n_params(), n_params());
+  information<Eigen::Dynamic>(p, h);
+  return h;
+}
+
+template <int P>
+void Likelihood::information(const ChannelParams& p, Eigen::Ref<Matrix> out) const {
+  using TrendVector = Eigen::Matrix<double, P, 1>;
+  constexpr int kAll = P == Eigen::Dynamic ? Eigen::Dynamic : P + 3;
+  using Hessian = Eigen::Matrix<double, kAll, kAll>;
   const Eigen::Index m = size();
+  const int t = trend_size();
   const lapack::ScopedThreads threads(m < lapack::kSerialSize);
   const double z = p.zeta2, b = p.beta, w = p.omega2;
   const Matrix r = (-dist_.array() / b).exp().matrix();  // correlation R
   Matrix s = z * r;
   s.diagonal().array() += w;
-  if (lapack::cholesky_lower(s) != 0)
-    return Matrix5::Constant(std::numeric_limits<double>::quiet_NaN());
-  const Vector res = y_ - gamma_ * Eigen::Vector2d(p.K_PL, p.n_PL);
+  if (lapack::cholesky_lower(s) != 0) {
+    out.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return;
+  }
+  TrendVector th;
+  if constexpr (P == 2) {
+    th = Eigen::Vector2d(p.K_PL, p.n_PL);
+  } else {
+    th = trend_coefficients(p);
+  }
+  const Vector res = y_ - gamma_ * th;
   const Vector alpha = s.triangularView<Eigen::Lower>().transpose().solve(
       Vector(s.triangularView<Eigen::Lower>().solve(res)));  // U^{-1} r
   const Matrix g = s.triangularView<Eigen::Lower>().transpose().solve(
@@ -148,13 +251,13 @@ Matrix5 Likelihood::observed_information(const ChannelParams& p) const {
   const Eigen::Matrix3d q = v.transpose() * s * v;  // alpha^T U_k U^{-1} U_l alpha
   const double tr_s = s.trace(), ss = s.squaredNorm(), tr_wb = wb.trace();
   const double t_bw = wb.cwiseProduct(s).sum();  // tr(W_b S)
-  Eigen::Matrix3d t;                             // tr(U^{-1} U_k U^{-1} U_l)
-  t(0, 0) = (static_cast<double>(m) - 2.0 * w * tr_s + w * w * ss) / (z * z);
-  t(0, 1) = (tr_wb - w * t_bw) / z;
-  t(0, 2) = (tr_s - w * ss) / z;
-  t(1, 1) = wb.cwiseProduct(wb.transpose()).sum();
-  t(1, 2) = t_bw;
-  t(2, 2) = ss;
+  Eigen::Matrix3d tt;                            // tr(U^{-1} U_k U^{-1} U_l)
+  tt(0, 0) = (static_cast<double>(m) - 2.0 * w * tr_s + w * w * ss) / (z * z);
+  tt(0, 1) = (tr_wb - w * t_bw) / z;
+  tt(0, 2) = (tr_s - w * ss) / z;
+  tt(1, 1) = wb.cwiseProduct(wb.transpose()).sum();
+  tt(1, 2) = t_bw;
+  tt(2, 2) = ss;
   // Second derivatives of U: U_zb = R o D / beta^2, U_bb = zeta2 (R o D o D / beta^4 -
   // 2 R o D / beta^3); the others vanish. a: alpha^T U_kl alpha, c: tr(U^{-1} U_kl).
   const double a_rd = alpha.dot(rd * alpha), c_rd = s.cwiseProduct(rd).sum();
@@ -163,13 +266,20 @@ Matrix5 Likelihood::observed_information(const ChannelParams& p) const {
   Eigen::Matrix3d u2 = Eigen::Matrix3d::Zero();  // 0.5 (a - c)
   u2(0, 1) = u2(1, 0) = 0.5 * (a_rd - c_rd) / (b * b);
   u2(1, 1) = 0.5 * z * ((a_rdd - c_rdd) / (b * b * b * b) - 2.0 * (a_rd - c_rd) / (b * b * b));
-  const Eigen::Matrix3d tsym = t.selfadjointView<Eigen::Upper>();
-  Matrix5 h;  // Hessian of the log-likelihood
-  h.topLeftCorner<2, 2>() = -gamma_.transpose() * g;
-  h.topRightCorner<2, 3>() = -g.transpose() * v;
-  h.bottomLeftCorner<3, 2>() = h.topRightCorner<2, 3>().transpose();
-  h.bottomRightCorner<3, 3>() = u2 - q + 0.5 * tsym;
-  return -h;
+  const Eigen::Matrix3d tsym = tt.selfadjointView<Eigen::Upper>();
+  Hessian h(t + 3, t + 3);  // Hessian of the log-likelihood
+  if constexpr (P == 2) {
+    h.template topLeftCorner<2, 2>() = -gamma_.transpose() * g;
+    h.template topRightCorner<2, 3>() = -g.transpose() * v;
+    h.template bottomLeftCorner<3, 2>() = h.template topRightCorner<2, 3>().transpose();
+    h.template bottomRightCorner<3, 3>() = u2 - q + 0.5 * tsym;
+  } else {
+    h.topLeftCorner(t, t) = -gamma_.transpose() * g;
+    h.topRightCorner(t, 3) = -g.transpose() * v;
+    h.bottomLeftCorner(3, t) = h.topRightCorner(t, 3).transpose();
+    h.bottomRightCorner(3, 3) = u2 - q + 0.5 * tsym;
+  }
+  out = -h;
 }
 
 }  // namespace commfield

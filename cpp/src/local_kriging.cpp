@@ -6,10 +6,12 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "commfield/validation.hpp"
 #include "kdtree.hpp"
+#include "trend_mean.hpp"
 
 namespace commfield {
 
@@ -63,12 +65,14 @@ void backward_solve(const double* l, std::size_t n, double* v) {
 }  // namespace
 
 struct LocalKriging::Impl {
-  Impl(PointsRef X, const ChannelParams& p, const Base& b, int k_)
-      : tree(X), params(p), base(b), k(k_) {}
+  Impl(PointsRef X, const ChannelParams& p, const Base& b, int k_,
+       std::shared_ptr<const TrendCovariates> c)
+      : tree(X), params(p), base(b), k(k_), covariates(std::move(c)) {}
   detail::KdTree tree;
   ChannelParams params;
   Base base;
   int k;
+  std::shared_ptr<const TrendCovariates> covariates;
   Eigen::ArrayXd x, y, r;  // sample coordinates and residuals y - trend
   mutable std::atomic<Eigen::Index> factorizations{0};
 
@@ -96,9 +100,11 @@ struct LocalKriging::Impl {
 };
 
 LocalKriging::LocalKriging(PointsRef X, VectorRef y, const ChannelParams& params,
-                           const Base& base, int k) {
+                           const Base& base, int k,
+                           std::shared_ptr<const TrendCovariates> covariates) {
   params.validate();
   base.validate();
+  require_trend_size(params, covariates.get());
   if (k < 1) {
     std::ostringstream s;
     s << "k_neighbors must be at least 1, got " << k;
@@ -106,12 +112,14 @@ LocalKriging::LocalKriging(PointsRef X, VectorRef y, const ChannelParams& params
   }
   require_samples(X, y, 1, "kriging");
   const Eigen::Index m = X.rows();
-  p_ = std::make_unique<Impl>(X, params, base, k);
+  p_ = std::make_unique<Impl>(X, params, base, k, std::move(covariates));
   p_->x = X.col(0).array();
   p_->y = X.col(1).array();
   p_->r.resize(m);
   for (Eigen::Index i = 0; i < m; ++i)
     p_->r(i) = y(i) - params.K_PL - params.n_PL * base.gamma2(p_->x(i), p_->y(i));
+  if (p_->covariates)
+    p_->r -= (p_->covariates->values(X) * params.trend_extra).array();
 }
 
 LocalKriging::~LocalKriging() = default;
@@ -239,6 +247,7 @@ void LocalKriging::Impl::run(PointsRef Q, double* mean, double* var, Points* gme
          "omega2 > 0";
     throw std::domain_error(s.str());
   }
+  if (covariates) detail::add_covariate_trend<kGrad>(*covariates, params.trend_extra, Q, mean, gmean);
 }
 
 Prediction LocalKriging::predict(PointsRef Q) const {

@@ -7,7 +7,7 @@ import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['Base', 'ChannelParams', 'ControllerConfig', 'CovarianceBounds', 'EVENT_KINDS', 'EdgeMethod', 'FitReport', 'FitResult', 'Grid', 'Kriging', 'LearningConfig', 'Likelihood', 'LinkConfig', 'LocalKriging', 'Mission', 'MissionConfig', 'MleOptions', 'Mode', 'Obstacles', 'RunConfig', 'SensingConfig', 'SparseFitResult', 'SparseLikelihood', 'SparseMleOptions', 'WlsOptions', 'find_destination', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'knife_edge_loss_db', 'profile_diffraction_db', 'suggest_taper_range', 'wendland_taper']
+__all__: list[str] = ['Base', 'ChannelParams', 'ControllerConfig', 'CovarianceBounds', 'EVENT_KINDS', 'EdgeMethod', 'FitReport', 'FitResult', 'Grid', 'Kriging', 'LearningConfig', 'Likelihood', 'LinkConfig', 'LocalKriging', 'Mission', 'MissionConfig', 'MleOptions', 'Mode', 'ObstacleCovariates', 'Obstacles', 'RunConfig', 'SensingConfig', 'SparseFitResult', 'SparseLikelihood', 'SparseMleOptions', 'TrendCovariates', 'WlsOptions', 'covariate_names', 'find_destination', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'knife_edge_loss_db', 'profile_diffraction_db', 'suggest_taper_range', 'wendland_taper']
 class Grid:
     """
     Axis-aligned rectangle of square cells
@@ -41,7 +41,7 @@ class ChannelParams:
     """
     Channel parameters (dB, dB^2, m)
     """
-    def __init__(self, K_PL: typing.SupportsFloat | typing.SupportsIndex, n_PL: typing.SupportsFloat | typing.SupportsIndex, zeta2: typing.SupportsFloat | typing.SupportsIndex, beta: typing.SupportsFloat | typing.SupportsIndex, omega2: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def __init__(self, K_PL: typing.SupportsFloat | typing.SupportsIndex, n_PL: typing.SupportsFloat | typing.SupportsIndex, zeta2: typing.SupportsFloat | typing.SupportsIndex, beta: typing.SupportsFloat | typing.SupportsIndex, omega2: typing.SupportsFloat | typing.SupportsIndex, trend_extra: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> None:
         ...
     @property
     def K_PL(self) -> float:
@@ -55,6 +55,11 @@ class ChannelParams:
     @property
     def omega2(self) -> float:
         ...
+    @property
+    def trend_extra(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        coefficients of the extra trend covariates (empty: the paper's trend)
+        """
     @property
     def zeta2(self) -> float:
         ...
@@ -73,11 +78,113 @@ class Base:
     @property
     def y(self) -> float:
         ...
+class EdgeMethod:
+    """
+    How the edges of a profile combine into one loss
+    
+    Members:
+    
+      single
+    
+      deygout
+    """
+    __members__: typing.ClassVar[dict[str, EdgeMethod]]
+    deygout: typing.ClassVar[EdgeMethod]
+    single: typing.ClassVar[EdgeMethod]
+    @typing.overload
+    def __eq__(self, other: EdgeMethod) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: EdgeMethod) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class Obstacles:
+    """
+    Obstacle tops on the grid and the paths over them
+    """
+    def __init__(self, grid: Grid, heights: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], antenna_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def check_base(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def geometry_at(self, points: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
+        """
+        (los, obstructed_length, crossings, diffraction_db) at each row of points
+        """
+    def geometry_map(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
+        """
+        (los, obstructed_length, crossings, diffraction_db) per cell, flat index i * ny + j
+        """
+    def profile(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
+        """
+        Diffraction profile of one path: rows (s, top height), metres
+        """
+    def profile_height(self, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        """
+        Bilinear interpolation of the cell-centre tops at (x, y)
+        """
+    @property
+    def antenna_height(self) -> float:
+        ...
+    @property
+    def heights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+class TrendCovariates:
+    """
+    Extra columns g_1(q) .. g_k(q) of the trend G(q) theta
+    """
+    def gradients(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]]:
+        """
+        (d/dx, d/dy), each (n, k), per metre
+        """
+    def values(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (n, k): each covariate at each row of Q
+        """
+    @property
+    def names(self) -> list[str]:
+        ...
+    @property
+    def size(self) -> int:
+        ...
+class ObstacleCovariates(TrendCovariates):
+    """
+    Trend covariates from the path geometry over obstacles
+    """
+    fd_step_cells: typing.ClassVar[float] = 0.0001
+    def __init__(self, obstacles: Obstacles, base: Base, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod, kinds: collections.abc.Sequence[str]) -> None:
+        ...
 class Kriging:
     """
     Eq. (4) prediction conditioned on SNR samples
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, covariates: TrendCovariates = None) -> None:
         ...
     def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
@@ -98,7 +205,7 @@ class LocalKriging:
     """
     Eq. (4) prediction from the k nearest samples of each query
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, k: typing.SupportsInt | typing.SupportsIndex) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, k: typing.SupportsInt | typing.SupportsIndex, covariates: TrendCovariates = None) -> None:
         ...
     def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
@@ -125,15 +232,29 @@ class Likelihood:
     """
     Gaussian log-likelihood of SNR samples
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, covariates: TrendCovariates = None) -> None:
         ...
-    def full(self, params: ChannelParams) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]]:
+    def full(self, params: ChannelParams) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
         """
-        (loglik, grad in K_PL, n_PL, zeta2, beta, omega2)
+        (loglik, grad in K_PL, n_PL, c..., zeta2, beta, omega2)
         """
-    def profiled(self, theta: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]]:
+    def observed_information(self, params: ChannelParams) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         """
-        (loglik, grad, trend) at theta = log(zeta2, beta, omega2)
+        minus the Hessian of full in (K_PL, n_PL, c..., zeta2, beta, omega2)
+        """
+    def profiled(self, theta: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
+        """
+        (loglik, grad, trend (K_PL, n_PL, c...)) at theta = log(zeta2, beta, omega2)
+        """
+    @property
+    def gamma(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        the trend's columns at the samples
+        """
+    @property
+    def trend_size(self) -> int:
+        """
+        2 + k
         """
 class SparseLikelihood:
     """
@@ -338,9 +459,9 @@ class FitReport:
     def n_evaluations(self) -> int:
         ...
     @property
-    def stderr(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
+    def stderr(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
-        standard errors of (K_PL, n_PL, zeta2, beta, omega2); NaN: not available
+        standard errors of (K_PL, n_PL, c..., zeta2, beta, omega2); NaN: not available
         """
 class FitResult:
     """
@@ -800,88 +921,15 @@ class Mission:
     @property
     def grid(self) -> Grid:
         ...
-class EdgeMethod:
+def covariate_names() -> list[str]:
     """
-    How the edges of a profile combine into one loss
-    
-    Members:
-    
-      single
-    
-      deygout
+    Every trend covariate ObstacleCovariates knows
     """
-    __members__: typing.ClassVar[dict[str, EdgeMethod]]
-    deygout: typing.ClassVar[EdgeMethod]
-    single: typing.ClassVar[EdgeMethod]
-    @typing.overload
-    def __eq__(self, other: EdgeMethod) -> bool:
-        ...
-    @typing.overload
-    def __eq__(self, other: typing.Any) -> bool:
-        ...
-    def __getstate__(self) -> int:
-        ...
-    def __hash__(self) -> int:
-        ...
-    def __index__(self) -> int:
-        ...
-    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __int__(self) -> int:
-        ...
-    @typing.overload
-    def __ne__(self, other: EdgeMethod) -> bool:
-        ...
-    @typing.overload
-    def __ne__(self, other: typing.Any) -> bool:
-        ...
-    def __repr__(self) -> str:
-        ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __str__(self) -> str:
-        ...
-    @property
-    def name(self) -> str:
-        ...
-    @property
-    def value(self) -> int:
-        ...
-class Obstacles:
-    """
-    Obstacle tops on the grid and the paths over them
-    """
-    def __init__(self, grid: Grid, heights: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], antenna_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    def check_base(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    def geometry_at(self, points: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
-        """
-        (los, obstructed_length, crossings, diffraction_db) at each row of points
-        """
-    def geometry_map(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
-        """
-        (los, obstructed_length, crossings, diffraction_db) per cell, flat index i * ny + j
-        """
-    def profile(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
-        """
-        Diffraction profile of one path: rows (s, top height), metres
-        """
-    def profile_height(self, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> float:
-        """
-        Bilinear interpolation of the cell-centre tops at (x, y)
-        """
-    @property
-    def antenna_height(self) -> float:
-        ...
-    @property
-    def heights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
-        ...
 def find_destination(grid: typing.Any, info: typing.Any, Pbar: typing.SupportsFloat | typing.SupportsIndex, lambda_bar: typing.Any, varsigma: typing.SupportsFloat | typing.SupportsIndex, xi: typing.Any, exclude: typing.Any = None, min_distance: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], bool]:
     """
     (q (2,), found): Eq. (12) from a local assessment's information map info = 1/P_l, as Mission.destinations searches it for one robot
     """
-def fit_mle(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: MleOptions = ...) -> FitResult:
+def fit_mle(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: MleOptions = ..., covariates: TrendCovariates = None) -> FitResult:
     """
     Maximum-likelihood channel fit (Eq. 4's parameters, trend by GLS)
     """
@@ -889,7 +937,7 @@ def fit_mle_sparse(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m,
     """
     Maximum tapered-likelihood channel fit
     """
-def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: WlsOptions = ...) -> FitResult:
+def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: WlsOptions = ..., covariates: TrendCovariates = None) -> FitResult:
     """
     The authors' weighted least-squares channel fit
     """

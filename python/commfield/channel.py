@@ -60,6 +60,10 @@ class ChannelParams:
         Shadowing decorrelation distance (m), > 0.
     omega2 : float
         Multipath variance (dB^2), >= 0.
+    trend : tuple of float
+        Coefficients of the extra trend covariates (``ChannelModel(obstacles=...)``), in
+        the order of the model's ``covariates``; empty (the default) for the paper's trend
+        ``K_PL - 10 n_PL log10 d``.
 
     Notes
     -----
@@ -84,10 +88,15 @@ class ChannelParams:
     zeta2: float = 20.0
     beta: float = 50.0
     omega2: float = 0.0
+    trend: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("K_PL", "n_PL"):
             object.__setattr__(self, name, finite(getattr(self, name), name))
+        if isinstance(self.trend, (str, bytes)) or not hasattr(self.trend, "__iter__"):
+            raise ValueError(f"trend must be a sequence of numbers, got {self.trend!r}")
+        trend = tuple(finite(v, f"trend[{k}]") for k, v in enumerate(self.trend))
+        object.__setattr__(self, "trend", trend)
         object.__setattr__(self, "zeta2", positive(self.zeta2, "zeta2"))
         object.__setattr__(self, "beta", positive(self.beta, "beta"))
         object.__setattr__(self, "omega2", positive(self.omega2, "omega2", allow_zero=True))
@@ -97,17 +106,24 @@ class ChannelParams:
         """The paper's Sec. IV: K_PL = 60 dB, n_PL = 2, zeta2 = 20 dB^2, beta = 50 m, omega2 = 0."""
         return cls()
 
-    def to_dict(self) -> dict[str, float]:
-        return asdict(self)
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters by name; ``trend`` only when it is not empty."""
+        d: dict[str, Any] = asdict(self)
+        if not self.trend:
+            del d["trend"]
+        return d
 
     def to_core(self) -> _core.ChannelParams:
         """These parameters as the compiled core's ``ChannelParams``."""
-        return _core.ChannelParams(self.K_PL, self.n_PL, self.zeta2, self.beta, self.omega2)
+        return _core.ChannelParams(
+            self.K_PL, self.n_PL, self.zeta2, self.beta, self.omega2, list(self.trend)
+        )
 
     @classmethod
     def from_core(cls, p: _core.ChannelParams) -> ChannelParams:
         """Parameters from the compiled core's ``ChannelParams`` (checked as any others)."""
-        return cls(p.K_PL, p.n_PL, p.zeta2, p.beta, p.omega2)
+        extra = tuple(float(v) for v in p.trend_extra)
+        return cls(p.K_PL, p.n_PL, p.zeta2, p.beta, p.omega2, extra)
 
     # The former private names, kept for callers of older versions.
     _to_core = to_core

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -14,6 +16,9 @@ from . import _core
 from ._validation import as_points, as_values, as_xy, finite, integer, positive
 from .channel import ChannelParams, check_base_height
 from .grid import Grid
+
+if TYPE_CHECKING:
+    from .obstacles import Obstacles
 
 __all__ = [
     "BoundWarning",
@@ -34,6 +39,11 @@ except ImportError:  # pragma: no cover - exercised only without scikit-learn
 
 
 PARAM_NAMES = ("K_PL", "n_PL", "zeta2", "beta", "omega2")
+#: Trend covariates from obstacles (``ChannelModel(covariates=...)``); see ChannelModel.
+COVARIATES = ("nlos", "nlos_log_distance", "diffraction_db", "obstructed_length", "crossings")
+#: The covariates an obstacle-aware model uses unless told otherwise.
+DEFAULT_COVARIATES = ("nlos", "nlos_log_distance", "diffraction_db")
+EDGE_METHODS = ("deygout", "single")
 METHODS = ("mle", "wls")
 SOLVERS = ("auto", "dense", "sparse", "local")
 #: Largest M that solver="auto" handles densely (see ChannelModel's notes for the measurement).
@@ -80,6 +90,15 @@ class _Settings:
     taper_range: float | None
     dense_limit: int
     fit_size: int
+    obstacles: Obstacles | None = None
+    covariates: tuple[str, ...] = ()
+    frequency: float = 2.4e9
+    edge_method: str = "deygout"
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """(K_PL, n_PL, covariates..., zeta2, beta, omega2): the core's parameter order."""
+        return ("K_PL", "n_PL", *self.covariates, "zeta2", "beta", "omega2")
 
 
 @dataclass(frozen=True)
@@ -98,8 +117,9 @@ class FitReport:
     bounds_binding : tuple of str
         Parameters that ended on a bound (their standard error is NaN).
     stderr : dict
-        Standard errors by parameter name, from the observed information (MLE) or the
-        naive regressions (WLS); NaN where not available.
+        Standard errors by parameter name (``K_PL``, ``n_PL``, the covariates' coefficients
+        by covariate name, ``zeta2``, ``beta``, ``omega2``), from the observed information
+        (MLE) or the naive regressions (WLS); NaN where not available.
     message : str
     omega2_at_lower_bound : bool
         omega2 is in ``bounds_binding`` at the *lower* edge of its range: the samples show
@@ -164,9 +184,54 @@ class ChannelModel:
     fit_size : int
         Samples in the strided subsample that the local fit uses, and that the sparse fit
         starts from (default 1000).
+    obstacles : Obstacles, optional
+        An obstacle map (:class:`commfield.Obstacles`) on the workspace: the mean becomes
+        the general linear trend below, with covariates from the geometry of the path from
+        the base antenna to each position. ``None`` (default): the paper's model, every
+        result unchanged bit for bit. Not with ``solver="sparse"``.
+    covariates : sequence of str, optional
+        The trend covariates with ``obstacles`` (default ``DEFAULT_COVARIATES``:
+        ``("nlos", "nlos_log_distance", "diffraction_db")``); any of ``COVARIATES``, each
+        once. Only with ``obstacles``.
+    frequency : float
+        Carrier frequency (Hz) of the diffraction loss (default 2.4e9).
+    edge_method : {"deygout", "single"}
+        How the diffraction loss combines the profile's edges (see :mod:`commfield.obstacles`).
 
     Notes
     -----
+    **The trend.** The SNR is a linear trend plus a Gaussian-process residual,
+    ``Upsilon(q) = G(q) theta + shadowing + multipath``. Without obstacles
+    ``G(q) = [1, gamma2(q)]``, ``gamma2(q) = -10 log10 ||q - q_b||`` (3-D distance to the
+    base antenna), ``theta = (K_PL, n_PL)``: the paper's path loss. With ``obstacles`` the
+    covariates follow, ``G(q) = [1, gamma2(q), g_1(q), .., g_k(q)]`` and
+    ``theta = (K_PL, n_PL, c_1, .., c_k)``; the fitted ``c`` are ``params_.trend`` in the
+    order of ``covariates``. The covariates, from :meth:`Obstacles.geometry_at` with
+    ``base_height`` as the base antenna's height above the robots' antenna plane:
+
+    - ``nlos``: 1 where an obstacle top cuts the 3-D path (no line of sight), else 0; its
+      coefficient is a separate NLOS intercept (dB).
+    - ``nlos_log_distance``: ``nlos * gamma2(q)``, a separate NLOS path-loss exponent
+      (the NLOS exponent is ``n_PL + c``), as in 3GPP TR 38.901's LOS/NLOS path loss.
+    - ``diffraction_db``: the ITU-R P.526 knife-edge loss (dB, >= 0) itself; a coefficient
+      of -1 subtracts it as a loss.
+    - ``obstructed_length``: metres of the path below obstacle tops.
+    - ``crossings``: the number of obstacles crossed.
+
+    As without obstacles, theta is profiled out of the likelihood by GLS and the MLE is over
+    (zeta2, beta, omega2) only; the prediction plugs the fitted theta in (Eq. 4: the
+    variance does not depend on the trend). The gradients of the mean are analytic except
+    for ``diffraction_db`` and ``obstructed_length``, which are central differences with a
+    step of 1e-4 cells (both come from a walk over the cell lattice and are only piecewise
+    smooth); ``nlos`` and ``crossings`` are piecewise constant, their gradient is 0 (it does
+    not exist on a LOS/NLOS boundary, where the mean jumps). A covariate that is constant
+    over the samples (``nlos`` with every sample in line of sight) makes the fit a
+    ValueError naming it. Samples and queries must lie in the obstacle map's workspace; they
+    may lie in obstacle cells (the geometry is defined there: a robot's antenna below a top
+    is out of line of sight), which a survey taken indoors or a ray-traced map's building
+    cells need.
+
+    **Conventions.**
     scikit-learn's estimator conventions: the constructor only stores its arguments and
     :meth:`fit` checks them (a ValueError naming the bad value and what is allowed);
     :meth:`get_params` / :meth:`set_params` / ``__sklearn_tags__`` are implemented here
@@ -229,6 +294,10 @@ class ChannelModel:
         taper_range: float | None = None,
         dense_limit: int = DENSE_LIMIT,
         fit_size: int = FIT_SIZE,
+        obstacles: Obstacles | None = None,
+        covariates: Sequence[str] | None = None,
+        frequency: float = 2.4e9,
+        edge_method: Literal["deygout", "single"] = "deygout",
     ) -> None:
         # scikit-learn's convention: __init__ only stores the parameters as given;
         # fit checks them (so set_params and clone see exactly what was passed).
@@ -247,6 +316,10 @@ class ChannelModel:
         self.taper_range = taper_range
         self.dense_limit = dense_limit
         self.fit_size = fit_size
+        self.obstacles = obstacles
+        self.covariates = covariates
+        self.frequency = frequency
+        self.edge_method = edge_method
 
     # -- scikit-learn estimator protocol ------------------------------------------------
     @classmethod
@@ -304,8 +377,10 @@ class ChannelModel:
             n_starts = integer(self.n_starts, "n_starts")
         except ValueError as err:
             raise ValueError(str(err).replace("an integer in", "a positive integer in")) from None
+        base = as_xy(self.base, "base")
+        obstacles, covariates = self._checked_obstacles(base, solver)
         return _Settings(
-            base=as_xy(self.base, "base"),
+            base=base,
             base_height=check_base_height(self.base_height),
             method=method,
             n_starts=n_starts,
@@ -320,7 +395,37 @@ class ChannelModel:
             taper_range=_optional_positive(self.taper_range, "taper_range"),
             dense_limit=integer(self.dense_limit, "dense_limit", minimum=3),
             fit_size=integer(self.fit_size, "fit_size", minimum=3),
+            obstacles=obstacles,
+            covariates=covariates,
+            frequency=positive(self.frequency, "frequency"),
+            edge_method=_check_edge_method(self.edge_method),
         )
+
+    def _checked_obstacles(
+        self, base: tuple[float, float], solver: str
+    ) -> tuple[Obstacles | None, tuple[str, ...]]:
+        """The obstacle map and the covariate names, checked (a ValueError names the bad one)."""
+        from .obstacles import Obstacles
+
+        obstacles, names = self.obstacles, self.covariates
+        if obstacles is None:
+            if names is not None:
+                raise ValueError(
+                    f"covariates={names!r} needs an obstacle map: pass obstacles=Obstacles(...) "
+                    "or leave covariates=None"
+                )
+            return None, ()
+        if not isinstance(obstacles, Obstacles):
+            raise ValueError(
+                f"obstacles must be a commfield.Obstacles or None, got {type(obstacles).__name__}"
+            )
+        if solver == "sparse":
+            raise ValueError(
+                "solver='sparse' (the tapered likelihood) does not take obstacles; use "
+                "solver='dense', 'local' or 'auto'"
+            )
+        obstacles.check_base(base)
+        return obstacles, _check_covariates(DEFAULT_COVARIATES if names is None else names)
 
     def _settings(self) -> _Settings:
         """The checked parameters the model was fitted with (checked now when not fitted)."""
@@ -336,6 +441,20 @@ class ChannelModel:
         """The fusion center as the compiled core takes it."""
         s = s or self._settings()
         return _core.Base(s.base[0], s.base[1], s.base_height)
+
+    def _core_covariates(self, s: _Settings) -> Any:
+        """The compiled trend covariates (``_core.ObstacleCovariates``), None without obstacles."""
+        if s.obstacles is None:
+            return None
+        from .obstacles import _METHODS
+
+        return _core.ObstacleCovariates(
+            s.obstacles._core,
+            self._core_base(s),
+            s.frequency,
+            _METHODS[s.edge_method],
+            list(s.covariates),
+        )
 
     def _options(self, solver: str, s: _Settings) -> Any:
         """The compiled fit's options from this model's settings (the one place they are set):
@@ -406,7 +525,8 @@ class ChannelModel:
             X, y = X[::stride], y[::stride]
             note = f" fitted on {X.shape[0]} of {m} samples (every {stride}th);"
         fit = _core.fit_mle if s.method == "mle" else _core.fit_wls
-        return fit(X, y, self._core_base(s), self._options(solver, s)), note
+        cov = self._core_covariates(s)
+        return fit(X, y, self._core_base(s), self._options(solver, s), cov), note
 
     def fit_parameters(
         self, X: Any, y: Any, solver: Literal["dense", "local"] = "local"
@@ -438,18 +558,36 @@ class ChannelModel:
         solver: Literal["auto", "dense", "sparse", "local"] = "auto",
         k_neighbors: int = K_NEIGHBORS,
         dense_limit: int = DENSE_LIMIT,
+        obstacles: Obstacles | None = None,
+        covariates: Sequence[str] | None = None,
+        frequency: float = 2.4e9,
+        edge_method: Literal["deygout", "single"] = "deygout",
     ) -> ChannelModel:
         """A model with given parameters, conditioned on samples, without fitting.
 
         ``solver`` picks the predictor: ``"dense"``, or the local one for ``"local"`` and
-        ``"sparse"``; ``"auto"``: dense for at most ``dense_limit`` samples.
+        ``"sparse"``; ``"auto"``: dense for at most ``dense_limit`` samples. With
+        ``obstacles``, ``params.trend`` holds one coefficient per covariate.
         """
         if not isinstance(params, ChannelParams):
             raise ValueError(f"params must be a ChannelParams, got {type(params).__name__}")
         model = cls(
-            base, base_height, solver=solver, k_neighbors=k_neighbors, dense_limit=dense_limit
+            base,
+            base_height,
+            solver=solver,
+            k_neighbors=k_neighbors,
+            dense_limit=dense_limit,
+            obstacles=obstacles,
+            covariates=covariates,
+            frequency=frequency,
+            edge_method=edge_method,
         )
         s = model._checked()
+        if len(params.trend) != len(s.covariates):
+            raise ValueError(
+                f"params.trend has {len(params.trend)} coefficient(s) but the model has "
+                f"{len(s.covariates)} covariate(s) {s.covariates}"
+            )
         Xa, ya = model._check_samples(X, y, s, minimum=1)
         model.taper_range_ = None
         model._condition(Xa, ya, params, model._resolve_solver(Xa.shape[0], s), s)
@@ -467,6 +605,7 @@ class ChannelModel:
                 f"channel learning needs at least {minimum} samples, got {Xa.shape[0]}"
             )
         _check_not_at_base(Xa, s, "X")
+        _check_in_map(Xa, s, "X")
         if minimum >= 3:
             if np.ptp(Xa, axis=0).max() == 0:
                 raise ValueError("all samples are at one position: the channel cannot be learned")
@@ -494,7 +633,7 @@ class ChannelModel:
                 NuggetWarning,
                 stacklevel=3,
             )
-            params = ChannelParams(params.K_PL, params.n_PL, params.zeta2, params.beta, floor)
+            params = dataclasses.replace(params, omega2=floor)
         self._fit_settings = s
         self.params_ = params
         self.X_ = X
@@ -507,9 +646,10 @@ class ChannelModel:
         """The compiled predictor of the fitted state (dense or local kriging)."""
         s = self._fit_settings
         core = self.params_.to_core()
+        cov = self._core_covariates(s)
         if self.solver_ == "dense":
-            return _core.Kriging(self.X_, self.y_, core, self._core_base(s))
-        return _core.LocalKriging(self.X_, self.y_, core, self._core_base(s), s.k_neighbors)
+            return _core.Kriging(self.X_, self.y_, core, self._core_base(s), cov)
+        return _core.LocalKriging(self.X_, self.y_, core, self._core_base(s), s.k_neighbors, cov)
 
     # -- pickling: the compiled predictor is rebuilt from the samples and parameters -----
     def __getstate__(self) -> dict[str, Any]:
@@ -535,6 +675,7 @@ class ChannelModel:
     def _queries(self, X: Any) -> NDArray[np.float64]:
         Q = as_points(X, "X")
         _check_not_at_base(Q, self._fit_settings, "X")
+        _check_in_map(Q, self._fit_settings, "X")
         return Q
 
     def predict(self, X: Any, return_std: bool = False, return_grad: bool = False) -> Any:
@@ -627,6 +768,8 @@ class ChannelModel:
         mean, std = self.predict_grid(grid)
         lam = self.connectivity_grid(grid, threshold)
         p = self.params_.to_dict()
+        p.pop("trend", None)
+        s = self._fit_settings
         attrs: dict[str, Any] = {
             "commfield_version": _core.__version__,
             "method": self.method,
@@ -635,6 +778,15 @@ class ChannelModel:
             "base_height": float(self.base_height),
             **{f"fit_{k}": v for k, v in p.items()},
         }
+        if s.obstacles is not None:
+            attrs.update(
+                obstacles=1,
+                covariates=",".join(s.covariates),
+                frequency_hz=float(s.frequency),
+                edge_method=s.edge_method,
+                antenna_height=float(s.obstacles.antenna_height),
+                **{f"fit_{k}": float(v) for k, v in zip(s.covariates, self.params_.trend)},
+            )
         rep = getattr(self, "report_", None)
         if rep is not None:
             attrs.update(
@@ -689,7 +841,12 @@ class ChannelModel:
         if self.solver_ != "dense" and X.shape[0] > s.fit_size:
             stride = -(-X.shape[0] // s.fit_size)
             X, y = X[::stride], y[::stride]
-        dense = _core.Likelihood(X, y, self._core_base(s))
+        if len(p.trend) != len(s.covariates):
+            raise ValueError(
+                f"params.trend has {len(p.trend)} coefficient(s) but the model has "
+                f"{len(s.covariates)} covariate(s) {s.covariates}"
+            )
+        dense = _core.Likelihood(X, y, self._core_base(s), self._core_covariates(s))
         return float(dense.full(p.to_core())[0])
 
     def __repr__(self) -> str:
@@ -735,6 +892,45 @@ def _check_bounds(bounds: Any) -> dict[str, tuple[float, float]]:
             )
         out[k] = (lo, hi)
     return out
+
+
+def _check_covariates(names: Any) -> tuple[str, ...]:
+    """Covariate names, checked: a non-empty sequence of distinct names from COVARIATES."""
+    if isinstance(names, str) or not isinstance(names, Sequence):
+        raise ValueError(
+            f"covariates must be a sequence of names from {list(COVARIATES)}, got {names!r}"
+        )
+    out = tuple(names)
+    if not out:
+        raise ValueError(f"covariates must name at least one of {list(COVARIATES)}")
+    for k, name in enumerate(out):
+        if name not in COVARIATES:
+            raise ValueError(
+                f"unknown covariate {name!r} (covariates[{k}]); allowed: {', '.join(COVARIATES)}"
+            )
+        if name in out[:k]:
+            raise ValueError(f"covariate {name!r} is given twice")
+    return out
+
+
+def _check_edge_method(v: Any) -> str:
+    if v not in EDGE_METHODS:
+        raise ValueError(f"unknown edge_method {v!r}; allowed: {', '.join(EDGE_METHODS)}")
+    return str(v)
+
+
+def _check_in_map(Q: NDArray[np.float64], s: _Settings, name: str) -> None:
+    """With obstacles, every position must lie in the obstacle map's workspace."""
+    if s.obstacles is None:
+        return
+    grid = s.obstacles.grid
+    outside = ~grid.contains(Q)
+    if outside.any():
+        k = int(np.flatnonzero(outside)[0])
+        raise ValueError(
+            f"{name} row {k} = {Q[k].tolist()} lies outside the obstacle map's workspace "
+            f"{grid.extent}: the obstacle covariates are defined only there"
+        )
 
 
 def _check_not_at_base(Q: NDArray[np.float64], s: _Settings, name: str) -> None:
@@ -783,7 +979,7 @@ def _report(rep: Any, note: str, params: ChannelParams, s: _Settings) -> FitRepo
         n_evaluations=int(rep.n_evaluations),
         converged=bool(rep.converged),
         bounds_binding=binding,
-        stderr=dict(zip(PARAM_NAMES, (float(x) for x in rep.stderr))),
+        stderr=dict(zip(s.param_names, (float(x) for x in rep.stderr))),
         message=str(rep.message) + note,
         omega2_at_lower_bound="omega2" in binding and _omega2_at_lower(params, s, rep.method),
     )

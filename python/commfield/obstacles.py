@@ -112,6 +112,11 @@ class Obstacles:
         self._heights = h
         self._core = _core.Obstacles(grid._core, h, self.antenna_height)
 
+    # --- pickling: the compiled map is rebuilt from the grid, the heights and the antenna --
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (Obstacles, (self.grid, np.array(self._heights), self.antenna_height))
+
     # --- construction -------------------------------------------------------------------
 
     @classmethod

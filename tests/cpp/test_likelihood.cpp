@@ -223,7 +223,7 @@ TEST_P(LikelihoodCase, ProfiledEqualsFullAtTheGlsTrend) {
   const Case& c = GetParam();
   const Likelihood lik(c.X, c.y, kBase);
   const Eigen::Vector3d th(std::log(c.at.zeta2), std::log(c.at.beta), std::log(c.at.omega2));
-  Eigen::Vector2d trend;
+  commfield::Vector trend;
   Eigen::Vector3d gp;
   const double lp = lik.profiled(th, &gp, &trend);
   const ChannelParams at{trend(0), trend(1), c.at.zeta2, c.at.beta, c.at.omega2};
@@ -285,7 +285,7 @@ TEST(Likelihood, ZeroNuggetIsAllowed) {
   EXPECT_NEAR(lik.full(p), log_density(c.X, c.y, p), 1e-10 * std::abs(log_density(c.X, c.y, p)));
   // ln omega2 = -inf is omega2 = 0.
   const Eigen::Vector3d th(std::log(20.0), std::log(15.0), -kInf);
-  Eigen::Vector2d trend;
+  commfield::Vector trend;
   const double lp = lik.profiled(th, nullptr, &trend);
   EXPECT_NEAR(lp, lik.full(ChannelParams{trend(0), trend(1), 20.0, 15.0, 0.0}), 1e-9 * std::abs(lp));
 }

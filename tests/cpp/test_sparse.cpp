@@ -161,9 +161,11 @@ TEST(SparseLikelihood, WideTaperIsTheDenseLikelihood) {
   const Likelihood dense(d.X, d.y, kBase);
   EXPECT_EQ(sparse.nnz(), 250 * 251 / 2);
   for (const Eigen::Vector3d& p : {Eigen::Vector3d(20.0, 15.0, 0.5), Eigen::Vector3d(3.0, 80.0, 1.0)}) {
-    Eigen::Vector2d ts, td;
+    Eigen::Vector2d ts;
+    commfield::Vector tdv;
     const double ls = sparse.profiled(p.array().log(), &ts);
-    const double ld = dense.profiled(p.array().log(), nullptr, &td);
+    const double ld = dense.profiled(p.array().log(), nullptr, &tdv);
+    const Eigen::Vector2d td = tdv;
     EXPECT_NEAR(ls, ld, 1e-8 * std::abs(ld));
     EXPECT_TRUE(all_near(ts, td, 1e-8));
   }

@@ -6,13 +6,15 @@ namespace commfield {
 
 /// @brief Parameters of Upsilon(q) = K_PL - 10 n_PL log10 ||q - q_b|| + shadowing + multipath.
 /// zeta2: shadowing variance (dB^2); beta: its decorrelation distance (m);
-/// omega2: multipath variance (dB^2).
+/// omega2: multipath variance (dB^2). trend_extra: the coefficients c_1 .. c_k of the extra
+/// trend covariates (trend.hpp), empty for the paper's trend.
 struct ChannelParams {
   double K_PL = 0.0;
   double n_PL = 0.0;
   double zeta2 = 1.0;
   double beta = 1.0;
   double omega2 = 0.0;
+  Vector trend_extra = Vector();
 
   /// @brief Throws std::invalid_argument naming the first non-finite or out-of-range value.
   void validate() const;

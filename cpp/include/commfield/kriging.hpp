@@ -1,18 +1,23 @@
 #pragma once
 /// @brief Channel prediction from SNR samples (Eq. 4) and the probability of
 /// connectivity (Eq. 7), with analytic gradients. Dense Cholesky of U = V + omega2 I.
+#include <memory>
+
 #include "commfield/channel.hpp"
 #include "commfield/connectivity.hpp"
 #include "commfield/prediction.hpp"
+#include "commfield/trend.hpp"
 
 namespace commfield {
 
 class Kriging {
  public:
   /// @brief Conditions on samples y (dB) at X with the given parameters; the trend uses
-  /// params.K_PL and params.n_PL. Throws std::invalid_argument on bad input and
+  /// params.K_PL and params.n_PL, and with covariates (trend.hpp) params.trend_extra (one
+  /// coefficient per covariate). Throws std::invalid_argument on bad input and
   /// std::domain_error if U is not numerically positive definite.
-  Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Base& base);
+  Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Base& base,
+          std::shared_ptr<const TrendCovariates> covariates = nullptr);
 
   Eigen::Index size() const { return x_.size(); }
   const ChannelParams& params() const { return params_; }
@@ -36,6 +41,7 @@ class Kriging {
 
   ChannelParams params_;
   Base base_;
+  std::shared_ptr<const TrendCovariates> covariates_;
   Eigen::ArrayXd x_, y_;  // sample coordinates
   Vector alpha_;          // U^{-1} (Y - Gamma theta)
   Matrix linv_;           // inverse of the lower Cholesky factor of U: U^{-1} = linv^T linv

@@ -2,6 +2,7 @@
 /// @brief Channel learning from SNR samples: joint maximum likelihood (NLopt) and the
 /// authors' weighted least squares of the binned residual correlation (refs [15], [18]).
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -18,7 +19,8 @@ struct FitReport {
   bool converged = false;
   std::vector<std::string> bounds_binding;  // names of the parameters at a bound
   std::string message;
-  Vector5 stderr_ = Vector5::Constant(std::numeric_limits<double>::quiet_NaN());
+  /// (K_PL, n_PL, c_1 .. c_k, zeta2, beta, omega2): 5 + k entries.
+  Vector stderr_ = Vector::Constant(5, std::numeric_limits<double>::quiet_NaN());
 };
 
 struct FitResult {
@@ -59,14 +61,19 @@ struct WlsOptions {
   int min_pairs = 10;           ///< bins with fewer pairs are skipped
 };
 
-/// @brief Maximum likelihood of (K_PL, n_PL, zeta2, beta, omega2), trend by GLS.
-FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& opt = {});
-/// @brief The authors' estimator: OLS path loss, then WLS of ln r(d) = ln zeta2 - d / beta.
-FitResult fit_wls(PointsRef X, VectorRef y, const Base& base, const WlsOptions& opt = {});
+/// @brief Maximum likelihood of (K_PL, n_PL, zeta2, beta, omega2), trend by GLS; with
+/// covariates (trend.hpp) also their coefficients, params.trend_extra (GLS as well).
+FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& opt = {},
+                  std::shared_ptr<const TrendCovariates> covariates = nullptr);
+/// @brief The authors' estimator: OLS trend (path loss and covariates), then WLS of
+/// ln r(d) = ln zeta2 - d / beta.
+FitResult fit_wls(PointsRef X, VectorRef y, const Base& base, const WlsOptions& opt = {},
+                  std::shared_ptr<const TrendCovariates> covariates = nullptr);
 
 /// @brief Standard errors from the observed information (the analytic Hessian,
-/// Likelihood::observed_information) of the full likelihood; entries in `fixed` are left NaN.
-Vector5 standard_errors(const Likelihood& lik, const ChannelParams& p,
-                        const std::vector<bool>& fixed, std::string* message = nullptr);
+/// Likelihood::observed_information) of the full likelihood, in its parameter order
+/// (lik.n_params() entries); entries in `fixed` are left NaN.
+Vector standard_errors(const Likelihood& lik, const ChannelParams& p,
+                       const std::vector<bool>& fixed, std::string* message = nullptr);
 
 }  // namespace commfield

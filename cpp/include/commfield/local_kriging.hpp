@@ -12,16 +12,19 @@
 #include "commfield/channel.hpp"
 #include "commfield/connectivity.hpp"
 #include "commfield/prediction.hpp"
+#include "commfield/trend.hpp"
 
 namespace commfield {
 
 class LocalKriging {
  public:
-  /// @brief Conditions on samples y (dB) at X; the trend uses params.K_PL and params.n_PL.
-  /// Throws std::invalid_argument on bad input (k < 1, mismatched or non-finite samples).
+  /// @brief Conditions on samples y (dB) at X; the trend uses params.K_PL and params.n_PL
+  /// and, with covariates (trend.hpp), params.trend_extra. Throws std::invalid_argument on
+  /// bad input (k < 1, mismatched or non-finite samples, a trend of the wrong size).
   /// A neighbourhood covariance that is not positive definite (duplicate positions without
   /// a nugget) raises std::domain_error when it is met in a prediction.
-  LocalKriging(PointsRef X, VectorRef y, const ChannelParams& params, const Base& base, int k);
+  LocalKriging(PointsRef X, VectorRef y, const ChannelParams& params, const Base& base, int k,
+               std::shared_ptr<const TrendCovariates> covariates = nullptr);
   ~LocalKriging();
   LocalKriging(LocalKriging&&) noexcept;
   LocalKriging& operator=(LocalKriging&&) noexcept;

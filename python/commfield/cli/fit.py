@@ -42,18 +42,37 @@ def _region(text: str) -> tuple[float, float, float, float]:
     return (v[0], v[1], v[2], v[3])
 
 
+_COVARIATE_UNITS = {
+    "nlos": "dB",
+    "nlos_log_distance": "",
+    "diffraction_db": "",
+    "obstructed_length": "dB/m",
+    "crossings": "dB",
+}
+
+
+def _covariates(text: str) -> tuple[str, ...]:
+    """``a,b,c`` as a tuple of covariate names (checked by the model)."""
+    names = tuple(t.strip() for t in text.split(",") if t.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected covariate names a,b,..., got {text!r}")
+    return names
+
+
 def _print_fit(model: Any, n: int, source: Path, caught: list[Any]) -> None:
     """The fitted parameters with their standard errors, the likelihood and any notes."""
-    from ..model import PARAM_NAMES
-
     rep = model.report_
     p = model.params_.to_dict()
+    covariates = model._fit_settings.covariates
+    p.update(zip(covariates, model.params_.trend))
+    units = {**_UNITS, **_COVARIATE_UNITS}
     print(f"channel fit ({rep.method}) from {n} samples in {source}")
-    print(f"  {'parameter':<10}{'estimate':>12}{'std. error':>14}  unit")
-    for k in PARAM_NAMES:
+    width = max(10, *(len(c) + 2 for c in covariates)) if covariates else 10
+    print(f"  {'parameter':<{width}}{'estimate':>12}{'std. error':>14}  unit")
+    for k in model._fit_settings.param_names:
         se = rep.stderr[k]
         se_s = f"{se:14.4g}" if np.isfinite(se) else f"{'-':>14}"
-        print(f"  {k:<10}{p[k]:12.4g}{se_s}  {_UNITS[k]}")
+        print(f"  {k:<{width}}{p[k]:12.4g}{se_s}  {units[k]}")
     print(
         f"  log-likelihood {rep.log_likelihood:.4f}, {rep.n_evaluations} evaluations, "
         f"converged: {rep.converged}"
@@ -103,9 +122,23 @@ def cmd_fit(args: argparse.Namespace) -> int:
     X, y = survey.X, survey.y
     for line in survey.summary():
         print(line)
+    obstacles = _obstacles(args)
+    cell, region = args.cell, args.region
+    if obstacles is not None:
+        # The maps are on the obstacle raster's grid: the covariates exist only there.
+        if region is not None or cell is not None:
+            raise ValueError(
+                "--obstacles puts the maps on the raster's grid; leave out --cell and --extent"
+            )
+        cell, region = obstacles.grid.cell, obstacles.grid.extent
     # The map's size is checked before anything is fitted or allocated.
-    plan = plan_map(X, survey.base, args.cell, args.region, args.max_cells)
-    model = ChannelModel(base=survey.base, base_height=args.base_height, method=args.method)
+    plan = plan_map(X, survey.base, 0.5 if cell is None else cell, region, args.max_cells)
+    extra: dict[str, Any] = {}
+    if obstacles is not None:
+        extra = dict(obstacles=obstacles, covariates=args.covariates, frequency=args.frequency)
+    model = ChannelModel(
+        base=survey.base, base_height=args.base_height, method=args.method, **extra
+    )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", BoundWarning)
         model.fit(X, y)
@@ -116,6 +149,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     nc = out / "fit.nc"
     ds = model.to_dataset(grid, args.threshold, crs=survey.crs_wkt)
+    if obstacles is not None:
+        ds.attrs["obstacles_file"] = str(args.obstacles)
     write_netcdf(ds, nc)
     mean, std, lam = (ds[v].values for v in ("mean", "std", "lambda_bar"))
     fig = plot_fit(
@@ -135,6 +170,18 @@ def cmd_fit(args: argparse.Namespace) -> int:
         written += write_geotiffs(ds, out, survey.crs_wkt)
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
+
+
+def _obstacles(args: argparse.Namespace) -> Any:
+    """The obstacle map of ``--obstacles`` (None without it); ``--covariates`` and
+    ``--frequency`` need it."""
+    from ..obstacles import Obstacles
+
+    if args.obstacles is None:
+        if args.covariates is not None:
+            raise ValueError("--covariates needs --obstacles FILE")
+        return None
+    return Obstacles.from_raster(args.obstacles, antenna_height=args.antenna_height)
 
 
 def add_parsers(subparsers: Any) -> None:
@@ -182,7 +229,39 @@ def add_parsers(subparsers: Any) -> None:
         "--method", choices=("mle", "wls"), default="mle", help="learning method, default mle"
     )
     fit.add_argument(
-        "--cell", type=float, default=0.5, metavar="H", help="map cell size (m), default 0.5"
+        "--cell", type=float, default=None, metavar="H", help="map cell size (m), default 0.5"
+    )
+    fit.add_argument(
+        "--obstacles",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="obstacle heights (m above ground, 0 = free) as a NetCDF or GeoTIFF raster on "
+        "coordinates x, y (cell centres, m): the fit learns the obstacle-aware trend and the "
+        "maps are on the raster's grid",
+    )
+    fit.add_argument(
+        "--covariates",
+        type=_covariates,
+        default=None,
+        metavar="A,B",
+        help="trend covariates with --obstacles, from nlos, nlos_log_distance, "
+        "diffraction_db, obstructed_length, crossings; default "
+        "nlos,nlos_log_distance,diffraction_db",
+    )
+    fit.add_argument(
+        "--frequency",
+        type=float,
+        default=2.4e9,
+        metavar="HZ",
+        help="carrier frequency of the diffraction loss (Hz), default 2.4e9",
+    )
+    fit.add_argument(
+        "--antenna-height",
+        type=float,
+        default=1.5,
+        metavar="H",
+        help="the robots' antenna height above the ground (m) with --obstacles, default 1.5",
     )
     fit.add_argument(
         "--extent",
