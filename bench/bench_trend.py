@@ -54,7 +54,7 @@ def main() -> None:
     ap.add_argument("--m", type=int, default=200)
     ap.add_argument("--draws", type=int, default=10)
     ap.add_argument("--threshold", type=float, default=25.0)
-    ap.add_argument("--time-m", type=int, default=2000)
+    ap.add_argument("--time-m", type=int, default=2000, help="0: no timing")
     args = ap.parse_args()
 
     obs, snr, base, bh, freq = load(args.map)
@@ -64,10 +64,14 @@ def main() -> None:
     truth = snr.reshape(-1)
     connected = truth >= args.threshold
     idx_free = np.flatnonzero(free)
-    print(f"{args.map.name}: {grid.shape} cells, {free.mean():.1%} free, base {base} "
-          f"at {bh} m, {freq / 1e9:g} GHz; {args.m} samples x {args.draws} draws")
-    print(f"{'covariates':<42}{'agree med':>10}{'min':>7}{'max':>7}{'cover95':>9}"
-          f"{'rmse dB':>9}{'fit s':>7}")
+    print(
+        f"{args.map.name}: {grid.shape} cells, {free.mean():.1%} free, base {base} "
+        f"at {bh} m, {freq / 1e9:g} GHz; {args.m} samples x {args.draws} draws"
+    )
+    print(
+        f"{'covariates':<42}{'agree med':>10}{'min':>7}{'max':>7}{'cover95':>9}"
+        f"{'rmse dB':>9}{'fit s':>7}"
+    )
     for name, kinds in SETS.items():
         agree, cover, rmse, secs = [], [], [], []
         for draw in range(args.draws):
@@ -84,9 +88,13 @@ def main() -> None:
             agree.append(np.mean((lam >= 0.5) == connected[free]))
             cover.append(np.mean(np.abs(truth[free] - mean) <= 1.959964 * std))
             rmse.append(np.sqrt(np.mean((truth[free] - mean) ** 2)))
-        print(f"{name:<42}{np.median(agree):10.4f}{min(agree):7.3f}{max(agree):7.3f}"
-              f"{np.median(cover):9.3f}{np.median(rmse):9.2f}{np.median(secs):7.2f}")
+        print(
+            f"{name:<42}{np.median(agree):10.4f}{min(agree):7.3f}{max(agree):7.3f}"
+            f"{np.median(cover):9.3f}{np.median(rmse):9.2f}{np.median(secs):7.2f}"
+        )
 
+    if args.time_m <= 0:
+        return
     # Fit time at M = time_m (one draw, the best of 2 runs).
     rng = np.random.default_rng(7)
     pick = np.sort(rng.choice(idx_free, size=args.time_m, replace=False))

@@ -4,12 +4,15 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <memory>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <utility>
 
 #include "commfield/connectivity.hpp"
 #include "commfield/prediction.hpp"
+#include "commfield/trend.hpp"
 
 namespace commfield::bindings {
 
@@ -81,6 +84,14 @@ void def_fields(py::class_<T, Options...>& cls) {
       .def("__repr__", &fields_repr);
   if constexpr (has_validate<T>::value)
     cls.def("validate", &T::validate, "Raise ValueError naming the first bad field");
+}
+
+// ------------------------------------------------------------------------------- trend
+
+/// An optional covariates argument (`TrendCovariates | None` in the stub, default None).
+using OptionalCovariates = std::optional<std::shared_ptr<TrendCovariates>>;
+inline std::shared_ptr<const TrendCovariates> covariates_of(const OptionalCovariates& c) {
+  return c ? std::shared_ptr<const TrendCovariates>(*c) : nullptr;
 }
 
 // ------------------------------------------------------------------------------- calls

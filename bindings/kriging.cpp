@@ -18,7 +18,7 @@ void register_kriging(py::module_& m) {
   py::class_<Kriging> kriging(m, "Kriging", "Eq. (4) prediction conditioned on SNR samples");
   kriging
       .def(py::init([](PointsRef X, VectorRef y, const ChannelParams& p, const Base& b,
-                       std::shared_ptr<TrendCovariates> c) { return Kriging(X, y, p, b, c); }),
+                       const bindings::OptionalCovariates& c) { return Kriging(X, y, p, b, bindings::covariates_of(c)); }),
            py::arg("X"), py::arg("y"), py::arg("params"), py::arg("base"),
            py::arg("covariates") = py::none(), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("size", &Kriging::size);
@@ -28,8 +28,8 @@ void register_kriging(py::module_& m) {
                                  "Eq. (4) prediction from the k nearest samples of each query");
   local
       .def(py::init([](PointsRef X, VectorRef y, const ChannelParams& p, const Base& b, int k,
-                       std::shared_ptr<TrendCovariates> c) {
-             return LocalKriging(X, y, p, b, k, c);
+                       const bindings::OptionalCovariates& c) {
+             return LocalKriging(X, y, p, b, k, bindings::covariates_of(c));
            }),
            py::arg("X"), py::arg("y"), py::arg("params"), py::arg("base"), py::arg("k"),
            py::arg("covariates") = py::none(), py::call_guard<py::gil_scoped_release>())

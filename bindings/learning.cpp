@@ -23,8 +23,8 @@ namespace {
 void register_likelihoods(py::module_& m) {
   py::class_<Likelihood>(m, "Likelihood", "Gaussian log-likelihood of SNR samples")
       .def(py::init([](PointsRef X, VectorRef y, const Base& b,
-                       std::shared_ptr<TrendCovariates> c) {
-             return std::make_unique<Likelihood>(X, y, b, c);
+                       const bindings::OptionalCovariates& c) {
+             return std::make_unique<Likelihood>(X, y, b, bindings::covariates_of(c));
            }),
            py::arg("X"), py::arg("y"), py::arg("base"), py::arg("covariates") = py::none(),
            py::call_guard<py::gil_scoped_release>())
@@ -156,7 +156,7 @@ void register_learning(py::module_& m) {
   m.def(
       "fit_mle",
       [](PointsRef X, VectorRef y, const Base& b, const MleOptions& o,
-         std::shared_ptr<TrendCovariates> c) { return fit_mle(X, y, b, o, c); },
+         const bindings::OptionalCovariates& c) { return fit_mle(X, y, b, o, bindings::covariates_of(c)); },
       py::arg("X"), py::arg("y"), py::arg("base"),
       py::arg_v("options", MleOptions{}, "MleOptions()"), py::arg("covariates") = py::none(),
       py::call_guard<py::gil_scoped_release>(),
@@ -164,7 +164,7 @@ void register_learning(py::module_& m) {
   m.def(
       "fit_wls",
       [](PointsRef X, VectorRef y, const Base& b, const WlsOptions& o,
-         std::shared_ptr<TrendCovariates> c) { return fit_wls(X, y, b, o, c); },
+         const bindings::OptionalCovariates& c) { return fit_wls(X, y, b, o, bindings::covariates_of(c)); },
       py::arg("X"), py::arg("y"), py::arg("base"),
       py::arg_v("options", WlsOptions{}, "WlsOptions()"), py::arg("covariates") = py::none(),
       py::call_guard<py::gil_scoped_release>(), "The authors' weighted least-squares channel fit");

@@ -184,7 +184,7 @@ class Kriging:
     """
     Eq. (4) prediction conditioned on SNR samples
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, covariates: TrendCovariates = None) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, covariates: TrendCovariates | None = None) -> None:
         ...
     def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
@@ -205,7 +205,7 @@ class LocalKriging:
     """
     Eq. (4) prediction from the k nearest samples of each query
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, k: typing.SupportsInt | typing.SupportsIndex, covariates: TrendCovariates = None) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, k: typing.SupportsInt | typing.SupportsIndex, covariates: TrendCovariates | None = None) -> None:
         ...
     def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
@@ -232,7 +232,7 @@ class Likelihood:
     """
     Gaussian log-likelihood of SNR samples
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, covariates: TrendCovariates = None) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, covariates: TrendCovariates | None = None) -> None:
         ...
     def full(self, params: ChannelParams) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
         """
@@ -929,7 +929,7 @@ def find_destination(grid: typing.Any, info: typing.Any, Pbar: typing.SupportsFl
     """
     (q (2,), found): Eq. (12) from a local assessment's information map info = 1/P_l, as Mission.destinations searches it for one robot
     """
-def fit_mle(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: MleOptions = ..., covariates: TrendCovariates = None) -> FitResult:
+def fit_mle(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: MleOptions = ..., covariates: TrendCovariates | None = None) -> FitResult:
     """
     Maximum-likelihood channel fit (Eq. 4's parameters, trend by GLS)
     """
@@ -937,7 +937,7 @@ def fit_mle_sparse(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m,
     """
     Maximum tapered-likelihood channel fit
     """
-def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: WlsOptions = ..., covariates: TrendCovariates = None) -> FitResult:
+def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: WlsOptions = ..., covariates: TrendCovariates | None = None) -> FitResult:
     """
     The authors' weighted least-squares channel fit
     """

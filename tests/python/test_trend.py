@@ -29,6 +29,7 @@ def _one_blas_thread():
     with threadpoolctl.threadpool_limits(limits=1, user_api="blas"):
         yield
 
+
 BASE = (4.0, 4.0)
 BASE_HEIGHT = 2.0
 FREQ = 2.4e9
@@ -365,9 +366,7 @@ def test_samples_inside_obstacles_are_allowed():
     ],
 )
 def test_bad_settings(kw, match):
-    args = dict(
-        base=BASE, base_height=BASE_HEIGHT, obstacles=OBS, covariates=KINDS, solver="dense"
-    )
+    args = dict(base=BASE, base_height=BASE_HEIGHT, obstacles=OBS, covariates=KINDS, solver="dense")
     args.update(kw)
     with pytest.raises(ValueError, match=match):
         cf.ChannelModel(**args).fit(X, Y)
