@@ -72,7 +72,7 @@ def main() -> None:
         f"{'covariates':<42}{'agree med':>10}{'min':>7}{'max':>7}{'cover95':>9}"
         f"{'rmse dB':>9}{'fit s':>7}"
     )
-    for name, kinds in SETS.items():
+    for name, kinds in SETS.items() if args.draws > 0 else ():
         agree, cover, rmse, secs = [], [], [], []
         for draw in range(args.draws):
             rng = np.random.default_rng(1000 + draw)
