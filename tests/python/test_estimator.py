@@ -130,7 +130,12 @@ def test_get_params_is_the_constructor_signature():
         "taper_range",
         "dense_limit",
         "fit_size",
+        "obstacles",
+        "covariates",
+        "frequency",
+        "edge_method",
     }
+    assert p["obstacles"] is None and p["covariates"] is None
     assert m.get_params(deep=False) == p
     assert is_regressor(m)
 
