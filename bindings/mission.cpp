@@ -299,7 +299,7 @@ void register_mission(py::module_& m) {
           "interpolated at the points")
       .def(
           "destinations",
-          [](const Mission& self, const std::vector<int>& robots, const py::object& exclude,
+          [](Mission& self, const std::vector<int>& robots, const py::object& exclude,
              double min_distance) {
             const std::vector<BoolMap> masks = bool_maps(exclude, self.grid(), "exclude");
             const Mission::Destinations d =
@@ -310,7 +310,24 @@ void register_mission(py::module_& m) {
           "(targets (n, 2), found (n,)): Eq. (12) for each listed robot; exclude: None or one "
           "(nx, ny) bool mask (or None) per listed robot of cells it may not go to; cells nearer "
           "than min_distance (m) to the robot are not candidates either. found is False (and "
-          "the target the robot's position) when no cell with P_l > Pbar is left");
+          "the target the robot's position) when no cell with P_l > Pbar is left. With "
+          "obstacles psi(d) takes the shortest free path length; with run.stop_when_done a "
+          "robot whose predicted connected region is explored is done: found False and the "
+          "target where it should hold (see done())")
+      .def(
+          "done",
+          [](const Mission& self) {
+            py::array_t<bool> out(static_cast<py::ssize_t>(self.done().size()));
+            for (std::size_t k = 0; k < self.done().size(); ++k) out.mutable_data()[k] = self.done()[k] != 0;
+            return out;
+          },
+          "(N,) bool: robots done (stop_when_done: their predicted connected region explored)")
+      .def("done_time", [](const Mission& self) { return self.done_time(); },
+           "(N,) the time each robot became done (NaN: not done)")
+      .def("ended_early", &Mission::ended_early,
+           "Whether the mission ended before n_steps (stop_when_done)")
+      .def("blocked", &Mission::blocked, py::arg("i"), py::arg("j"),
+           "Whether cell (i, j) is blocked (False without obstacles)");
 
   m.def(
       "find_destination",

@@ -1,6 +1,8 @@
 // commfield._core.MissionConfig and its sections (RunConfig, SensingConfig, ControllerConfig,
 // LinkConfig, LearningConfig), and the flat names of the sections' fields. Conversion only;
 // every check is the core's validate().
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
@@ -67,7 +69,9 @@ void register_mission_config(py::module_& m) {
   py::class_<RunConfig> run(m, "RunConfig", "The run: step, length and history period");
   run.def_readwrite("dt", &RunConfig::dt, "step (s) > 0")
       .def_readwrite("n_steps", &RunConfig::n_steps, "steps >= 1; T = n_steps * dt")
-      .def_readwrite("record_every", &RunConfig::record_every, "history period (steps) >= 1");
+      .def_readwrite("record_every", &RunConfig::record_every, "history period (steps) >= 1")
+      .def_readwrite("stop_when_done", &RunConfig::stop_when_done,
+                     "end early once every robot is done (connected region explored) and stopped");
   def_fields(run);
 
   py::class_<SensingConfig> sensing(m, "SensingConfig", "Psi and the filters' prior P0");
@@ -88,7 +92,11 @@ void register_mission_config(py::module_& m) {
       .def_readwrite("eps1", &ControllerConfig::eps1, "stall threshold on ||f|| >= 0")
       .def_readwrite("varsigma", &ControllerConfig::varsigma, "Eq. (12) distance weight (1/m) > 0")
       .def_readwrite("speed_limit", &ControllerConfig::speed_limit,
-                     "mode-2 speed limit (m/s), <= 0: none")
+                     "speed limit in every mode (m/s), <= 0: none")
+      .def_readwrite("accel_limit", &ControllerConfig::accel_limit,
+                     "the speed rises by at most this per second (m/s^2), 0: none")
+      .def_readwrite("connected_level", &ControllerConfig::connected_level,
+                     "predicted connected region lambda_bar >= this, in (0, 1]")
       .def_readwrite("arrive_tol", &ControllerConfig::arrive_tol, "mode-2 arrival distance (m) > 0")
       .def_readwrite("mode2_exit_on_gradient", &ControllerConfig::mode2_exit_on_gradient,
                      "raise 'gradient' in mode 2 once ||f|| >= eps1 (the paper's literal rule)")
@@ -123,7 +131,31 @@ void register_mission_config(py::module_& m) {
       .def_readwrite("sensing", &MissionConfig::sensing)
       .def_readwrite("controller", &MissionConfig::controller)
       .def_readwrite("links", &MissionConfig::links)
-      .def_readwrite("learning", &MissionConfig::learning);
+      .def_readwrite("learning", &MissionConfig::learning)
+      .def_property(
+          "blocked", [](const MissionConfig& c) -> py::object {
+            if (c.blocked.size() == 0) return py::none();
+            return py::cast(c.blocked);
+          },
+          [](MissionConfig& c, const py::object& v) {
+            if (v.is_none()) {
+              c.blocked = BoolMap();
+              return;
+            }
+            using BoolArrayC = py::array_t<bool, py::array::c_style | py::array::forcecast>;
+            const BoolArrayC a = BoolArrayC::ensure(v);
+            if (!a) {
+              PyErr_Clear();
+              throw py::type_error("blocked must be None or a 2-D array-like of booleans");
+            }
+            if (a.ndim() != 2)
+              throw py::value_error("blocked must be None or 2-D (nx, ny), got " +
+                                    std::to_string(a.ndim()) + "-D");
+            c.blocked = Eigen::Map<const BoolMap>(a.data(), a.shape(0), a.shape(1));
+          },
+          "cells no robot may enter, (nx, ny) bool, or None (no obstacles)")
+      .def_readwrite("footprint", &MissionConfig::footprint,
+                     "footprint radius (m) the blocked mask was inflated by, >= 0");
   def_fields(cfg);
   cfg.def("__getattr__", &get_flat, py::arg("name"), "A section's field by its flat name")
       .def("__setattr__", &set_flat, py::arg("name"), py::arg("value"),

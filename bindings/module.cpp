@@ -10,6 +10,7 @@ void register_learning(py::module_& m);
 void register_mission_config(py::module_& m);
 void register_mission(py::module_& m);
 void register_obstacles(py::module_& m);
+void register_paths(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "commfield's compiled numeric core (private: import commfield instead)";
@@ -21,4 +22,5 @@ PYBIND11_MODULE(_core, m) {
   register_mission_config(m);
   register_mission(m);
   register_obstacles(m);
+  register_paths(m);
 }

@@ -61,6 +61,8 @@ Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
   require_grid_shape(info, g, "info");
   require_grid_shape(lambda_bar, g, "lambda_bar");
   if (limits.exclude) require_grid_shape(*limits.exclude, g, "exclude");
+  if (limits.path_distance) require_grid_shape(*limits.path_distance, g, "path_distance");
+  const double* paths = limits.path_distance ? limits.path_distance->data() : nullptr;
   require_nonnegative("min_distance", limits.min_distance);
   const bool* excluded = limits.exclude ? limits.exclude->data() : nullptr;
   Destination best;
@@ -70,7 +72,7 @@ Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
   // Since lambda_bar <= 1, a cell at distance d scores at most exp(-varsigma d): visit rows
   // and, within a row, cells outward from the robot and stop on each side once that bound
   // falls below the best score (ties keep the lowest flat index, as a full scan would). The
-  // restrictions only remove candidates, so the bound stands.
+  // restrictions only remove candidates and path lengths only lengthen d, so the bound stands.
   const int ic = std::clamp(static_cast<int>(std::floor((xi.x() - g.x0()) / g.cell())), 0, nx - 1);
   const int jc = std::clamp(static_cast<int>(std::floor((xi.y() - g.y0()) / g.cell())), 0, ny - 1);
   auto consider = [&](int i, int j, double dx2) {
@@ -80,7 +82,9 @@ Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
     const double dy = g.cy(j) - xi.y();
     const double d = std::sqrt(dx2 + dy * dy);
     if (d < limits.min_distance) return;
-    const double score = lam * std::exp(-varsigma * d);
+    // A path is no shorter than the straight line: the bounds below still hold.
+    const double score = lam * std::exp(-varsigma * (paths ? paths[f] : d));
+    if (paths && !std::isfinite(paths[f])) return;
     if (score > best_score || (score == best_score && best.found && f < best.cell)) {
       best_score = score;
       best.cell = f;

@@ -65,6 +65,9 @@ void ControllerConfig::validate() const {
   require_nonnegative("eps1", eps1);
   require_positive("varsigma", varsigma);
   require_finite("speed_limit", speed_limit);
+  require_nonnegative("accel_limit", accel_limit);
+  if (!(connected_level > 0.0 && connected_level <= 1.0))
+    bad("connected_level must be in (0, 1], got " + str(connected_level));
   require_positive("arrive_tol", arrive_tol);
   require_at_least_one("wait_check_steps", wait_check_steps);
 }
@@ -76,6 +79,7 @@ void MissionConfig::validate() const {
   controller.validate();
   links.validate();
   learning.validate();
+  require_nonnegative("footprint", footprint);
 }
 
 Mission::Mission(const Grid& grid, const MissionConfig& config)
@@ -94,7 +98,13 @@ Mission::Mission(const Grid& grid, const MissionConfig& config)
       wait_count_(static_cast<std::size_t>(cfg_.n_robots), 0),
       delivered_count_(static_cast<std::size_t>(cfg_.n_robots), 0),
       delivered_(static_cast<std::size_t>(cfg_.n_robots), 0),
-      probe_(grid, sensing_) {
+      probe_(grid, sensing_),
+      speed_(static_cast<std::size_t>(cfg_.n_robots), 0.0),
+      route_(static_cast<std::size_t>(cfg_.n_robots)),
+      done_(static_cast<std::size_t>(cfg_.n_robots), 0),
+      done_time_(static_cast<std::size_t>(cfg_.n_robots), std::numeric_limits<double>::quiet_NaN()),
+      last_delivered_(Points::Constant(cfg_.n_robots, 2, std::numeric_limits<double>::quiet_NaN())) {
+  if (obstacles()) require_grid_shape(cfg_.blocked, grid_, "blocked");
   // With links "always" every robot receives every delivered observation: the N assessments
   // are identical, bit for bit, and one map holds them.
   const int n_local = links_.kind() == LinkModel::Kind::Always ? 1 : cfg_.n_robots;
@@ -173,12 +183,19 @@ void Mission::set_robots(const PointsRef& positions, const Eigen::Ref<const Eige
     if (!std::isfinite(x) || !std::isfinite(y) || !grid_.contains(x, y))
       bad("position of robot " + str(k) + " = (" + str(x) + ", " + str(y) +
           ") must lie inside the workspace");
+    if (obstacles() && cfg_.blocked.data()[cell_index(x, y)])
+      bad("position of robot " + str(k) + " = (" + str(x) + ", " + str(y) +
+          ") lies in a blocked cell; start positions must lie in free cells");
     check_mode(k, modes(k));
     check_target(k, modes(k), targets(k, 0), targets(k, 1));
   }
   pos_ = positions;
   target_ = targets;
-  for (int k = 0; k < n; ++k) set_mode(k, modes(k));
+  for (int k = 0; k < n; ++k) {
+    set_mode(k, modes(k));
+    route_[static_cast<std::size_t>(k)].reset();
+    if (modes(k) == static_cast<int>(Mode::GoTo) && obstacles()) (void)route(k);
+  }
   robots_set_ = true;
 }
 
@@ -186,8 +203,45 @@ void Mission::set_robot(int k, int mode, const Eigen::Vector2d& target) {
   check_robot(k, "set_robot");
   check_mode(k, mode);
   check_target(k, mode, target.x(), target.y());
+  if (mode == static_cast<int>(Mode::GoTo) && obstacles()) {
+    const Eigen::Vector2d old = target_.row(k).transpose();
+    const int old_mode = mode_[static_cast<std::size_t>(k)];
+    target_.row(k) = target.transpose();
+    try {
+      (void)route(k);  // throws for a blocked or unreachable target
+    } catch (...) {
+      target_.row(k) = old.transpose();
+      mode_[static_cast<std::size_t>(k)] = old_mode;
+      throw;
+    }
+  }
   set_mode(k, mode);
   target_.row(k) = target.transpose();
+}
+
+bool Mission::blocked(int i, int j) const {
+  if (i < 0 || i >= grid_.nx() || j < 0 || j >= grid_.ny())
+    bad("blocked: cell (" + str(i) + ", " + str(j) + ") must lie in the grid");
+  return obstacles() && cfg_.blocked(i, j);
+}
+
+// Robot k's distance field from its target's cell, rebuilt when that cell changed; throws
+// when the target lies in a blocked cell or the robot cannot reach it.
+const DistanceField& Mission::route(int k) {
+  const auto kk = static_cast<std::size_t>(k);
+  const long t = static_cast<long>(cell_index(target_(k, 0), target_(k, 1)));
+  if (cfg_.blocked.data()[t])
+    bad("target of robot " + str(k) + " (mode 2) = (" + str(target_(k, 0)) + ", " +
+        str(target_(k, 1)) + ") lies in a blocked cell");
+  if (!route_[kk] || route_[kk]->source != t) {
+    const int ti = static_cast<int>(t / grid_.ny()), tj = static_cast<int>(t % grid_.ny());
+    route_[kk] = distance_field(grid_, cfg_.blocked, ti, tj);
+  }
+  if (!route_[kk]->reachable(static_cast<long>(cell_index(pos_(k, 0), pos_(k, 1)))))
+    bad("target of robot " + str(k) + " (mode 2) = (" + str(target_(k, 0)) + ", " +
+        str(target_(k, 1)) + ") cannot be reached from its position (" + str(pos_(k, 0)) +
+        ", " + str(pos_(k, 1)) + ") without entering a blocked cell");
+  return *route_[kk];
 }
 
 void Mission::set_mode(int k, int mode) {
@@ -255,7 +309,7 @@ Mission::LambdaAt Mission::lambda_at(const PointsRef& points, int robot) const {
 
 Mission::Destinations Mission::destinations(const std::vector<int>& robots,
                                             const std::vector<BoolMap>& exclude,
-                                            double min_distance) const {
+                                            double min_distance) {
   for (int k : robots) check_robot(k, "destinations");
   if (!exclude.empty() && exclude.size() != robots.size())
     bad("destinations: exclude must hold one mask per listed robot (" + str(robots.size()) +
@@ -268,6 +322,26 @@ Mission::Destinations Mission::destinations(const std::vector<int>& robots,
     DestinationLimits limits;
     limits.min_distance = min_distance;
     if (!exclude.empty() && exclude[rr].size() > 0) limits.exclude = &exclude[rr];
+    // With obstacles: psi(d) over the shortest free path from the robot (Eq. 12).
+    std::optional<DistanceField> paths;
+    if (obstacles()) {
+      const long c = static_cast<long>(cell_index(pos_(k, 0), pos_(k, 1)));
+      const int ci = static_cast<int>(c / grid_.ny()), cj = static_cast<int>(c % grid_.ny());
+      const double ox = pos_(k, 0) - grid_.cx(ci), oy = pos_(k, 1) - grid_.cy(cj);
+      paths = distance_field(grid_, cfg_.blocked, ci, cj, std::sqrt(ox * ox + oy * oy));
+      limits.path_distance = &paths->distance;
+    }
+    if (cfg_.run.stop_when_done && explored(k, limits)) {
+      const auto kk = static_cast<std::size_t>(k);
+      if (!done_[kk]) {
+        done_[kk] = 1;
+        done_time_[kk] = time();
+      }
+      const bool here = delivers(k) || !std::isfinite(last_delivered_(k, 0));
+      out.targets.row(r) = here ? pos_.row(k) : last_delivered_.row(k);
+      out.found(r) = false;
+      continue;
+    }
     const Destination d =
         find_destination(grid_, local(k).information(), cfg_.controller.Pbar,
                          conn(k).lambda_bar(), cfg_.controller.varsigma, pos_.row(k).transpose(), limits);
@@ -275,6 +349,21 @@ Mission::Destinations Mission::destinations(const std::vector<int>& robots,
     out.found(r) = d.found;
   }
   return out;
+}
+
+// Whether robot k has nothing left to explore in its predicted connected region: no cell
+// with lambda_bar >= connected_level and P_k > Pbar that it may go to (reachable, not
+// excluded).
+bool Mission::explored(int k, const DestinationLimits& limits) const {
+  const double* I = local(k).information().data();
+  const double* L = conn(k).lambda_bar().data();
+  const bool* X = limits.exclude ? limits.exclude->data() : nullptr;
+  const double* D = limits.path_distance ? limits.path_distance->data() : nullptr;
+  const double level = cfg_.controller.connected_level, Pbar = cfg_.controller.Pbar;
+  for (long f = 0; f < grid_.size(); ++f)
+    if (L[f] >= level && 1.0 / I[f] > Pbar && !(X && X[f]) && !(D && !std::isfinite(D[f])))
+      return false;
+  return true;
 }
 
 // ---------------------------------------------------------------------------------- stepping
@@ -319,6 +408,7 @@ void Mission::place_robots() {
   for (int k = 0; k < cfg_.n_robots; ++k) {
     const auto kk = static_cast<std::size_t>(k);
     delivered_[kk] = delivers(k) ? 1 : 0;
+    if (delivered_[kk]) last_delivered_.row(k) = pos_.row(k);
     if (!disks_[kk].placed_at(pos_(k, 0), pos_(k, 1))) disks_[kk].place(grid_, pos_(k, 0), pos_(k, 1));
   }
 }
@@ -364,16 +454,89 @@ void Mission::move_gradient(int k) {
   }
   const double x0 = grid_.x0(), y0 = grid_.y0();
   const double x1 = x0 + grid_.nx() * grid_.cell(), y1 = y0 + grid_.ny() * grid_.cell();
-  const double s = cfg_.run.dt * cfg_.controller.kappa1 / norm;
-  pos_(k, 0) = std::clamp(pos_(k, 0) + s * f.x(), x0, x1);
-  pos_(k, 1) = std::clamp(pos_(k, 1) + s * f.y(), y0, y1);
+  const double s = step_length(k, cfg_.run.dt * cfg_.controller.kappa1) / norm;
+  const Eigen::Vector2d from = pos_.row(k).transpose();
+  Eigen::Vector2d to(std::clamp(from.x() + s * f.x(), x0, x1), std::clamp(from.y() + s * f.y(), y0, y1));
+  if (obstacles()) {
+    to = slide(from, to);
+    if (to == from) {  // every component of the step enters a blocked cell
+      events_.push_back({k, EventKind::Stalled});
+      return;
+    }
+  }
+  pos_.row(k) = to.transpose();
+}
+
+// The length of a step that wants `wanted` metres: at most speed_limit dt and (v +
+// accel_limit dt) dt; exactly `wanted` without limits.
+double Mission::step_length(int k, double wanted) const {
+  const double dt = cfg_.run.dt, v = cfg_.controller.speed_limit, a = cfg_.controller.accel_limit;
+  double len = wanted;
+  if (v > 0.0) len = std::min(len, v * dt);
+  if (a > 0.0) len = std::min(len, (speed_[static_cast<std::size_t>(k)] + a * dt) * dt);
+  return len;
+}
+
+// Mode-1 sliding: the whole step if its segment stays in free cells, else its components
+// one axis at a time, the larger first, each kept only if its segment stays free.
+Eigen::Vector2d Mission::slide(const Eigen::Vector2d& from, const Eigen::Vector2d& to) const {
+  if (segment_free(grid_, cfg_.blocked, from, to)) return to;
+  const int first = std::abs(to.x() - from.x()) >= std::abs(to.y() - from.y()) ? 0 : 1;
+  Eigen::Vector2d p = from;
+  for (const int axis : {first, 1 - first}) {
+    Eigen::Vector2d q = p;
+    q(axis) = to(axis);
+    if (q != p && segment_free(grid_, cfg_.blocked, p, q)) p = q;
+  }
+  return p;
+}
+
+// Mode 2 among obstacles: along the shortest free path to the target (see the class
+// comment), the remaining length L shrinking as Eq. (13) integrated exactly, or by limit dt
+// while kappa2 L > limit > 0.
+Eigen::Vector2d Mission::follow_route(int k, double kappa2, double dt, double limit) {
+  const DistanceField& f = route(k);
+  const Eigen::Vector2d q = target_.row(k).transpose();
+  const int ny = grid_.ny();
+  auto centre = [&](long c) {
+    return Eigen::Vector2d(grid_.cx(static_cast<int>(c / ny)), grid_.cy(static_cast<int>(c % ny)));
+  };
+  Eigen::Vector2d p = pos_.row(k).transpose();
+  const long c0 = static_cast<long>(cell_index(p.x(), p.y()));
+  // Waypoints: the next cell's centre, then on along the field, the target cell's centre,
+  // q; from inside the target cell straight to q.
+  long c = c0 == f.source ? -1 : f.next[static_cast<std::size_t>(c0)];
+  const double tail = (centre(f.source) - q).norm();
+  const double L = c < 0 ? (q - p).norm() : (centre(c) - p).norm() + f.at(c) + tail;
+  double s = L * (1.0 - std::exp(-kappa2 * dt));
+  if (limit > 0.0 && kappa2 * L > limit) s = std::min(limit * dt, L);
+  while (s > 0.0) {
+    const Eigen::Vector2d w = c < 0 ? q : centre(c);
+    const double d = (w - p).norm();
+    if (s < d) {
+      p += (w - p) * (s / d);
+      break;
+    }
+    p = w;
+    s -= d;
+    if (c < 0) break;  // at q
+    c = c == f.source ? -1 : f.next[static_cast<std::size_t>(c)];
+  }
+  return p;
 }
 
 // 5, mode 2: Eq. (13) exactly; "arrived" within arrive_tol, "gradient" (the literal rule).
 void Mission::move_goto(int k) {
   const Eigen::Vector2d q = target_.row(k).transpose();
-  const Eigen::Vector2d xi =
-      goto_step(pos_.row(k).transpose(), q, cfg_.controller.kappa2, cfg_.run.dt, cfg_.controller.speed_limit);
+  const double dt = cfg_.run.dt;
+  double limit = cfg_.controller.speed_limit;
+  if (cfg_.controller.accel_limit > 0.0) {
+    const double v = speed_[static_cast<std::size_t>(k)] + cfg_.controller.accel_limit * dt;
+    limit = limit > 0.0 ? std::min(limit, v) : v;
+  }
+  const Eigen::Vector2d xi = obstacles()
+                                 ? follow_route(k, cfg_.controller.kappa2, dt, limit)
+                                 : goto_step(pos_.row(k).transpose(), q, cfg_.controller.kappa2, dt, limit);
   pos_.row(k) = xi.transpose();
   const Eigen::Vector2d e = xi - q;
   if (std::sqrt(e.x() * e.x() + e.y() * e.y()) < cfg_.controller.arrive_tol)
@@ -390,6 +553,7 @@ void Mission::move_goto(int k) {
 void Mission::move_robots() {
   for (int k = 0; k < cfg_.n_robots; ++k) {
     const auto kk = static_cast<std::size_t>(k);
+    const double px = pos_(k, 0), py = pos_(k, 1);
     switch (static_cast<Mode>(mode_[kk])) {
       case Mode::Gradient: move_gradient(k); break;
       case Mode::GoTo: move_goto(k); break;
@@ -399,6 +563,8 @@ void Mission::move_robots() {
         break;
       case Mode::Stopped: break;
     }
+    const double dx = pos_(k, 0) - px, dy = pos_(k, 1) - py;
+    speed_[kk] = std::sqrt(dx * dx + dy * dy) / cfg_.run.dt;
   }
 }
 
@@ -431,6 +597,16 @@ void Mission::reserve_history() {
   hist_.mean_P_connected.reserve(rows);
 }
 
+// stop_when_done: every robot done and stopped.
+bool Mission::all_done() const {
+  if (!cfg_.run.stop_when_done) return false;
+  for (int k = 0; k < cfg_.n_robots; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    if (!done_[kk] || mode_[kk] != static_cast<int>(Mode::Stopped)) return false;
+  }
+  return true;
+}
+
 std::vector<Event> Mission::advance(std::int64_t max_steps) {
   if (max_steps < 0) bad("max_steps must be >= 0, got " + str(max_steps));
   if (!robots_set_) throw std::logic_error("Mission.advance: call set_robots first");
@@ -442,7 +618,12 @@ std::vector<Event> Mission::advance(std::int64_t max_steps) {
     record();
   }
   for (std::int64_t s = 0; s < max_steps; ++s) {
-    if (step_ >= cfg_.run.n_steps) return {{-1, EventKind::End}};
+    if (step_ >= cfg_.run.n_steps || ended_early_) return {{-1, EventKind::End}};
+    if (all_done()) {  // the mission ends now; its last state is the history's last row
+      ended_early_ = true;
+      if (hist_.time.back() != time()) record();
+      return {{-1, EventKind::End}};
+    }
     events_.clear();
     step_once();
     if (!events_.empty()) return events_;

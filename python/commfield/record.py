@@ -19,6 +19,7 @@ P in the field's units squared, have units ``1``. One variable has no single uni
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -87,6 +88,7 @@ def make_dataset(
 
     attrs = _run_attrs(sc, world, strategy, stats)
     attrs.update(_online_attrs(sc, learner))
+    attrs.update(_end_attrs(mission, sc.n_robots))
     online_vars = _online_vars(sc, world, learner)
     h = mission.history()
     data = {**_history_vars(h), **_map_vars(world, mission, sc.n_robots), **online_vars}
@@ -148,6 +150,19 @@ def _run_attrs(sc: Scenario, world: World, strategy: Any, stats: LoopStats) -> d
         "loop_seconds": float(stats.loop_seconds),
         "n_events": int(stats.n_events),
         "n_decisions": int(stats.n_decisions),
+    }
+
+
+def _end_attrs(mission: Any, n_robots: int) -> dict[str, Any]:
+    """When the mission ended (``end_time``, s; before T with ``run.stop_when_done``:
+    ``ended_early`` = 1) and when each robot became done (``done_time``, s; NaN: never)."""
+    done = getattr(mission, "done_time", None)
+    done_time = [float(v) for v in done()] if done is not None else [math.nan] * n_robots
+    early = getattr(mission, "ended_early", None)
+    return {
+        "end_time": float(mission.time()),
+        "ended_early": int(bool(early())) if early is not None else 0,
+        "done_time": done_time,
     }
 
 

@@ -11,12 +11,12 @@ A :class:`Scenario` is a frozen tree of dataclasses, one per TOML section::
     [sensing]    alpha, dmax, P0
     [controller] kappa1, kappa2, rho, eps1, Pbar, varsigma, speed_limit, arrive_tol,
                  switching, wait_distance, wait_check, stall_window, stall_distance,
-                 max_wait
+                 max_wait, accel_limit
     [robots]     start
     [field]      kind, seed, n_bumps, amplitude, width_min, width_max, mean, variance,
                  length, path
     [links]      kind, radius, K, n, sigma, threshold
-    [run]        T, dt, record_every
+    [run]        T, dt, record_every, stop_when_done
 
 The field docstrings below (``_param(..., doc=..., unit=...)``) are the reference for
 each key; :meth:`Scenario.parameters` lists them and :func:`docs_table` renders them
@@ -103,12 +103,18 @@ def _param(
     lt: float | None = None,
     le: float | None = None,
     choices: tuple[str, ...] | None = None,
+    quiet: bool = False,
+    toml_doc: str | None = None,
 ) -> Any:
     """A scenario parameter: default, one-line doc, unit and the allowed values.
 
     ``kind`` is one of ``float``, ``int``, ``str``, ``bool``, ``xy`` (an (x, y) pair of
     floats) or ``xy_list`` (a non-empty list of pairs); the bounds apply to numbers and
-    to each coordinate of pairs.
+    to each coordinate of pairs. A ``quiet`` key (one added after runs were recorded,
+    whose default keeps their behaviour) is written by :meth:`Scenario.to_toml` only when
+    it differs from its default, so that those runs' scenario texts stay the same;
+    ``toml_doc`` (if given) is the comment :meth:`Scenario.to_toml` writes in place of
+    ``doc``, for the same reason.
     """
     meta = {
         "doc": doc,
@@ -119,6 +125,8 @@ def _param(
         "lt": lt,
         "le": le,
         "choices": choices,
+        "quiet": quiet,
+        "toml_doc": toml_doc,
     }
     return _field(default=default, metadata=meta)
 
@@ -385,7 +393,20 @@ class ControllerSection(_Section):
         0.05, "distance weight psi(d) = exp(-varsigma d) of Eq. (12)", "1/m", gt=0
     )
     speed_limit: float = _param(
-        0.0, "mode-2 speed limit; 0 = none (the paper's Eq. 13)", "m/s", ge=0
+        0.0,
+        "speed limit in every mode (mode 1's step and mode 2's Eq. 13); 0 = none (the "
+        "paper scenario: Eq. 13 literal, up to kappa2 |q* - xi|)",
+        "m/s",
+        ge=0,
+        toml_doc="mode-2 speed limit; 0 = none (the paper's Eq. 13)",
+    )
+    accel_limit: float = _param(
+        0.0,
+        "acceleration limit: a robot's speed rises by at most this much per second, in every "
+        "mode (braking and turning unlimited); 0 = none",
+        "m/s^2",
+        ge=0,
+        quiet=True,
     )
     arrive_tol: float = _param(0.25, "mode 2 ends when the robot is this close to q*", "m", gt=0)
     switching: str = _param(
@@ -501,6 +522,15 @@ class RunSection(_Section):
         0.1, "time step; the filter is exact for any dt, robots are held during a step", "s", gt=0
     )
     record_every: int = _param(1, "record the history every this many steps", kind="int", ge=1)
+    stop_when_done: bool = _param(
+        False,
+        "end the mission once every robot is done: its predicted connected region (lambda-bar "
+        ">= 0.5) has no reachable unexplored cell left (P_l >= Pbar); a done robot returns to "
+        "where its packets last got through and stops (the run records when: done_time, "
+        "end_time); false: run to T (the paper)",
+        kind="bool",
+        quiet=True,
+    )
 
 
 _SECTIONS: tuple[tuple[str, type[_Section]], ...] = (
@@ -748,7 +778,7 @@ class Scenario:
             line = f"{key} = {toml_value(value)}"
             if comments:
                 unit = f"[{meta['unit']}] " if meta["unit"] else ""
-                line = f"{line:<40} # {unit}{meta['doc']}"
+                line = f"{line:<40} # {unit}{meta.get('toml_doc') or meta['doc']}"
             lines.append(line)
 
         if comments:
@@ -762,7 +792,10 @@ class Scenario:
             lines.append(f"[{name}]")
             sec = getattr(self, name)
             for f in fields(typ):
-                emit(f.name, getattr(sec, f.name), dict(f.metadata))
+                value = getattr(sec, f.name)
+                if f.metadata.get("quiet") and value == f.default:
+                    continue
+                emit(f.name, value, dict(f.metadata))
         return "\n".join(lines) + "\n"
 
     # -- derived quantities --------------------------------------------------------------

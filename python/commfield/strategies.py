@@ -12,7 +12,13 @@ decisions ``(robot, mode, target)``. The modes:
 Events (``(robot, kind)`` pairs): ``"stalled"`` (mode 1 with ||f|| < eps1),
 ``"arrived"`` (mode 2 within ``arrive_tol`` of q*), ``"gradient"`` (mode 2 with
 ||f|| >= eps1, only under the paper's rule), ``"wait_check"`` (a mode-3 robot, every
-``controller.wait_check`` seconds) and ``"end"`` (t = T).
+``controller.wait_check`` seconds) and ``"end"`` (t = T; with ``run.stop_when_done``
+earlier, once every robot is done and stopped).
+
+With ``run.stop_when_done`` the kernel's destination search (``Mission.destinations``)
+reports a robot whose predicted connected region is explored as done (``found`` False,
+the target where it should hold): :class:`CommunicationAware` then drives it there in mode
+2 and stops it (mode 0) - no trips to the disconnected rest of the workspace.
 
 Write your own planner by subclassing :class:`Strategy` (or any object with the same
 ``setup`` / ``on_events`` methods) and pass it to :func:`commfield.run`, or register a
@@ -270,6 +276,7 @@ class CommunicationAware(Strategy):
         self._waits: dict[int, _Wait] = {}
         self._anchor: dict[int, tuple[float, float]] = {}
         self._excluded: dict[int, NDArray[np.bool_]] = {}
+        self._holding: set[int] = set()  # done robots on their way to a connected cell
         self.no_signal_spots: dict[int, list[tuple[float, float]]] = {}
         self._x = ctx.grid.x()
         self._y = ctx.grid.y()
@@ -282,6 +289,10 @@ class CommunicationAware(Strategy):
         connected = ctx.connected_now() if arrived else None
         for k, kind in events:
             if k < 0:
+                continue
+            if k in self._holding:  # done (run.stop_when_done): stop once at the hold target
+                if kind == "arrived":
+                    out[k] = Decision(k, Mode.STOPPED)
                 continue
             if kind == "gradient" or (kind == "arrived" and connected is not None and connected[k]):
                 out[k] = Decision(k, Mode.GRADIENT)
@@ -341,7 +352,14 @@ class CommunicationAware(Strategy):
         for r, (k, kind) in enumerate(plan):
             self._anchor.pop(k, None)
             if not found[r]:
-                out[k] = Decision(k, Mode.STOPPED)
+                # Nothing left to explore (with run.stop_when_done: nothing in the predicted
+                # connected region): stop, or first go back to where packets got through.
+                hold = (float(targets[r, 0]), float(targets[r, 1]))
+                if hold != (float(pos[k, 0]), float(pos[k, 1])):
+                    out[k] = Decision(k, Mode.GOTO, hold)
+                    self._holding.add(k)
+                else:
+                    out[k] = Decision(k, Mode.STOPPED)
                 self._waits.pop(k, None)
                 continue
             q = (float(targets[r, 0]), float(targets[r, 1]))

@@ -32,7 +32,15 @@ from .grid import Grid
 from .model import ChannelModel
 from .scenario import Scenario
 
-__all__ = ["World", "build_world", "check_world", "compiled_kernel", "mission_config", "world_key"]
+__all__ = [
+    "World",
+    "build_world",
+    "check_world",
+    "compiled_kernel",
+    "mission_config",
+    "set_motion_obstacles",
+    "world_key",
+]
 
 
 @dataclass
@@ -182,3 +190,22 @@ def _copy_shared(section: Any, values: Any) -> None:
     for name in type(section).fields:
         if hasattr(values, name):
             setattr(section, name, getattr(values, name))
+
+
+def set_motion_obstacles(
+    config: Any, grid: Grid, heights: Any, *, robot_height: float = 0.0, footprint: float = 0.0
+) -> Any:
+    """Robots among obstacles: sets ``config.blocked`` and ``config.footprint`` of a kernel
+    ``MissionConfig`` (returned) from an obstacle height map.
+
+    A cell is blocked when its top is above ``robot_height`` (m) or when the robot's disk
+    of radius ``footprint`` (m) about the cell centre overlaps such a cell
+    (:func:`commfield.paths.free_space_mask`). The kernel then keeps every robot out of the
+    blocked cells, drives mode 2 along shortest free paths and takes their lengths in
+    Eq. (12) (``cpp/include/commfield/mission.hpp``).
+    """
+    from .paths import free_space_mask
+
+    config.blocked = free_space_mask(grid, heights, robot_height, footprint)
+    config.footprint = float(footprint)
+    return config

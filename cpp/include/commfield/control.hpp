@@ -41,11 +41,15 @@ struct Destination {
 struct DestinationLimits {
   const BoolMap* exclude = nullptr;  ///< grid-shaped; true: not a candidate (null: none)
   double min_distance = 0.0;         ///< cells whose centre is nearer to xi (m) are not candidates
+  /// grid-shaped path lengths from xi (m, >= the straight distance; +inf: unreachable, no
+  /// candidate), the d of psi(d) in place of |q - xi| (null: the straight distance)
+  const GridMap* path_distance = nullptr;
 };
 
 /// @brief Eq. (12): q* = argmax over the cells with P_l(q) = 1/info(q) > Pbar (the set U_l of
 /// Eq. 11), outside `limits.exclude` and at least `limits.min_distance` from xi, of
-/// lambda_bar(q) exp(-varsigma |q - xi|), over cell centres; ties go to the lowest flat index.
+/// lambda_bar(q) exp(-varsigma |q - xi|), over cell centres (|q - xi| replaced by
+/// limits.path_distance when given); ties go to the lowest flat index.
 /// Throws std::invalid_argument for maps or a mask of another shape than the grid's, or a
 /// negative or non-finite minimum distance.
 Destination find_destination(const Grid& g, const GridMap& info, double Pbar,

@@ -15,6 +15,7 @@
 #include "commfield/grid.hpp"
 #include "commfield/links.hpp"
 #include "commfield/measurements.hpp"
+#include "commfield/paths.hpp"
 #include "commfield/random.hpp"
 #include "commfield/sensing.hpp"
 
@@ -25,6 +26,9 @@ struct RunConfig {
   double dt = 0.1;              ///< step (s) > 0
   std::int64_t n_steps = 1000;  ///< >= 1; the operation time is T = n_steps dt
   int record_every = 1;         ///< history sample period (steps) >= 1
+  /// End the mission early once every robot is done (its predicted connected region
+  /// explored, see Mission::destinations) and stopped: the event "end" at that step.
+  bool stop_when_done = false;
 
   void validate() const;
 };
@@ -51,7 +55,9 @@ struct ControllerConfig {
   double rho = 1e4;              ///< weight of grad(lambda_bar) in Eq. (9), >= 0
   double eps1 = 1e-3;            ///< ||f|| < eps1 stalls mode 1, >= 0
   double varsigma = 0.05;        ///< psi(d) = exp(-varsigma d) of Eq. (12) (1/m) > 0
-  double speed_limit = 0.0;      ///< mode-2 speed limit (m/s); <= 0: none
+  double speed_limit = 0.0;      ///< speed limit in every mode (m/s); <= 0: none (Eq. 13 literal)
+  double accel_limit = 0.0;      ///< a robot's speed rises by at most this per second (m/s^2); 0: none
+  double connected_level = 0.5;  ///< the predicted connected region: lambda_bar >= this, in (0, 1]
   double arrive_tol = 0.25;      ///< mode 2 arrives when ||xi - q*|| < arrive_tol (m) > 0
   bool mode2_exit_on_gradient = false;  ///< raise "gradient" in mode 2 once ||f|| >= eps1
   int wait_check_steps = 10;     ///< a mode-3 robot raises "wait_check" every this many steps
@@ -69,6 +75,10 @@ struct MissionConfig {
   ControllerConfig controller;
   LinkConfig links;         ///< robot-robot links (links.hpp)
   LearningConfig learning;  ///< the robots' SNR measurements (measurements.hpp)
+  /// Cells no robot may enter (grid-shaped, true: blocked; empty: none), e.g. blocked_cells()
+  /// of an obstacle map for the robots' height and footprint. The Mission checks its shape.
+  BoolMap blocked;
+  double footprint = 0.0;  ///< the footprint radius (m) `blocked` was inflated by (recorded) >= 0
 
   void validate() const;
 };
@@ -121,7 +131,18 @@ struct History {
 ///     ("arrived" when ||xi - q*|| < arrive_tol after the move; with mode2_exit_on_gradient
 ///     "gradient" when ||f|| >= eps1 at the new position), 3 stays ("wait_check" every
 ///     wait_check_steps steps), 0 stays;
-///  6. t = step * dt; after step n_steps the event "end" (robot -1) and no more motion;
+///     limits: a step is at most speed_limit dt long (speed_limit > 0) and at most
+///     (v + accel_limit dt) dt with v the robot's speed over the previous step (accel_limit
+///     > 0; braking and turning are not limited);
+///     obstacles (config.blocked non-empty): no robot ever enters a blocked cell. Mode 1
+///     slides: when the step's segment enters a blocked cell the robot keeps the step's
+///     components that stay free, the larger one first, one axis at a time (no free
+///     component: "stalled", no motion). Mode 2 follows a shortest free path to q*
+///     (paths.hpp: from the robot's position to the centre of the next cell of the path,
+///     along the centres, the last leg to q*), the remaining path length L decaying as
+///     Eq. (13) integrated exactly, L <- L exp(-kappa2 dt), or moving at the speed limit;
+///  6. t = step * dt; after step n_steps the event "end" (robot -1) and no more motion (with
+///     stop_when_done also before a step once every robot is done and stopped);
 ///  7. every record_every steps a history row (delivered: the flags of step 1).
 /// The first history row (t = 0) is recorded by the first advance(). A seed fixes a run bit
 /// for bit for a given build (the SIMD reductions' order is the compiler's).
@@ -139,8 +160,9 @@ class Mission {
   /// for every robot (robot = -1) or for robot k only (its own channel model).
   void set_connectivity(const GridMapRef& lambda_bar, const GridMapRef& grad_x,
                         const GridMapRef& grad_y, int robot = -1);
-  /// @brief Positions (N, 2) inside the workspace, modes (N) in 0..3, targets (N, 2) (used
-  /// in mode 2, where they must lie inside the workspace).
+  /// @brief Positions (N, 2) inside the workspace (and in free cells), modes (N) in 0..3,
+  /// targets (N, 2) (used in mode 2, where they must lie inside the workspace; with obstacles
+  /// in a free cell reachable from the robot's position).
   void set_robots(const PointsRef& positions, const Eigen::Ref<const Eigen::VectorXi>& modes,
                   const PointsRef& targets);
   /// @brief One robot's mode and target. A robot's wait-check count starts when it enters
@@ -190,10 +212,26 @@ class Mission {
   /// @brief Eq. (12) for each listed robot, from its P_l, its lambda_bar and its position.
   /// `exclude`: none (empty), or one grid-shaped mask per listed robot of the cells it may
   /// not go to (an empty mask: none); cells nearer than min_distance to the robot are not
-  /// candidates either (see find_destination).
+  /// candidates either (see find_destination). With obstacles psi(d) of Eq. (12) takes the
+  /// shortest free path length from the robot (paths.hpp, plus the way from the robot to
+  /// its cell's centre) and unreachable or blocked cells are no candidates.
+  /// With run.stop_when_done, a robot whose predicted connected region is explored (no
+  /// cell with lambda_bar >= connected_level, P_l > Pbar, reachable and not excluded) is
+  /// done: found = false and the target is where it should hold: its position if it
+  /// delivers from there, else the last position it delivered from (its position if none).
+  /// The first such search records the robot's done time.
   Destinations destinations(const std::vector<int>& robots,
                             const std::vector<BoolMap>& exclude = {},
-                            double min_distance = 0.0) const;
+                            double min_distance = 0.0);
+
+  /// @brief Whether each robot is done (see destinations) and the time it became done (NaN
+  /// while not).
+  const std::vector<std::uint8_t>& done() const { return done_; }
+  const std::vector<double>& done_time() const { return done_time_; }
+  /// @brief Whether the mission ended before n_steps (stop_when_done).
+  bool ended_early() const { return ended_early_; }
+  /// @brief Whether cell (i, j) is blocked (false without obstacles).
+  bool blocked(int i, int j) const;
 
   const Grid& grid() const { return grid_; }
   const MissionConfig& config() const { return cfg_; }
@@ -213,6 +251,13 @@ class Mission {
   void move_gradient(int k);
   void move_goto(int k);
   void end_step();
+  bool all_done() const;
+  bool explored(int k, const DestinationLimits& limits) const;
+  double step_length(int k, double wanted) const;
+  bool obstacles() const { return cfg_.blocked.size() > 0; }
+  const DistanceField& route(int k);
+  Eigen::Vector2d slide(const Eigen::Vector2d& from, const Eigen::Vector2d& to) const;
+  Eigen::Vector2d follow_route(int k, double kappa2, double dt, double limit);
   void record();
   void reserve_history();
 
@@ -247,6 +292,15 @@ class Mission {
   std::vector<Disk> disks_;
   Disk probe_;
   std::vector<Event> events_;
+  // Motion limits and obstacles: the speed over the last step, each mode-2 robot's
+  // distance field from its target cell (rebuilt when the target cell changes), the done
+  // state and the last position each robot delivered from (NaN: never).
+  std::vector<double> speed_;
+  std::vector<std::optional<DistanceField>> route_;
+  std::vector<std::uint8_t> done_;
+  std::vector<double> done_time_;
+  Points last_delivered_;
+  bool ended_early_ = false;
   bool robots_set_ = false;
   std::int64_t step_ = 0;
   History hist_;
