@@ -7,7 +7,7 @@ import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['Base', 'ChannelParams', 'ControllerConfig', 'CovarianceBounds', 'EVENT_KINDS', 'EdgeMethod', 'FitReport', 'FitResult', 'Grid', 'Kriging', 'LearningConfig', 'Likelihood', 'LinkConfig', 'LocalKriging', 'Mission', 'MissionConfig', 'MleOptions', 'Mode', 'Obstacles', 'RunConfig', 'SensingConfig', 'SparseFitResult', 'SparseLikelihood', 'SparseMleOptions', 'WlsOptions', 'find_destination', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'knife_edge_loss_db', 'profile_diffraction_db', 'suggest_taper_range', 'wendland_taper']
+__all__: list[str] = ['Base', 'ChannelParams', 'ControllerConfig', 'CovarianceBounds', 'EVENT_KINDS', 'EdgeMethod', 'FitReport', 'FitResult', 'Grid', 'Kriging', 'LearningConfig', 'Likelihood', 'LinkConfig', 'LocalKriging', 'Mission', 'MissionConfig', 'MleOptions', 'Mode', 'Obstacles', 'RunConfig', 'SensingConfig', 'SparseFitResult', 'SparseLikelihood', 'SparseMleOptions', 'WlsOptions', 'blocked_cells', 'distance_field', 'find_destination', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'inflate_obstacles', 'knife_edge_loss_db', 'profile_diffraction_db', 'segment_free', 'shortest_path', 'suggest_taper_range', 'wendland_taper']
 class Grid:
     """
     Axis-aligned rectangle of square cells
@@ -380,7 +380,7 @@ class RunConfig:
     """
     The run: step, length and history period
     """
-    fields: typing.ClassVar[tuple] = ('dt', 'n_steps', 'record_every')
+    fields: typing.ClassVar[tuple] = ('dt', 'n_steps', 'record_every', 'stop_when_done')
     def __init__(self, **kwargs) -> None:
         """
         Defaults, then the given fields (keywords)
@@ -414,6 +414,14 @@ class RunConfig:
         """
     @record_every.setter
     def record_every(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stop_when_done(self) -> bool:
+        """
+        end early once every robot is done (connected region explored) and stopped
+        """
+    @stop_when_done.setter
+    def stop_when_done(self, arg0: bool) -> None:
         ...
 class SensingConfig:
     """
@@ -474,7 +482,7 @@ class ControllerConfig:
     """
     The controller (Eqs. 8, 9, 12, 13) and its events
     """
-    fields: typing.ClassVar[tuple] = ('Pbar', 'kappa1', 'kappa2', 'rho', 'eps1', 'varsigma', 'speed_limit', 'arrive_tol', 'mode2_exit_on_gradient', 'wait_check_steps')
+    fields: typing.ClassVar[tuple] = ('Pbar', 'kappa1', 'kappa2', 'rho', 'eps1', 'varsigma', 'speed_limit', 'accel_limit', 'connected_level', 'arrive_tol', 'mode2_exit_on_gradient', 'wait_check_steps')
     def __init__(self, **kwargs) -> None:
         """
         Defaults, then the given fields (keywords)
@@ -494,12 +502,28 @@ class ControllerConfig:
     def Pbar(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def accel_limit(self) -> float:
+        """
+        the speed rises by at most this per second (m/s^2), 0: none
+        """
+    @accel_limit.setter
+    def accel_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def arrive_tol(self) -> float:
         """
         mode-2 arrival distance (m) > 0
         """
     @arrive_tol.setter
     def arrive_tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def connected_level(self) -> float:
+        """
+        predicted connected region lambda_bar >= this, in (0, 1]
+        """
+    @connected_level.setter
+    def connected_level(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def eps1(self) -> float:
@@ -544,7 +568,7 @@ class ControllerConfig:
     @property
     def speed_limit(self) -> float:
         """
-        mode-2 speed limit (m/s), <= 0: none
+        speed limit in every mode (m/s), <= 0: none
         """
     @speed_limit.setter
     def speed_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
@@ -663,7 +687,7 @@ class MissionConfig:
     """
     Every parameter of a mission kernel (m, s, dB) by section; MissionConfig(**fields) also takes the sections' flat names (kappa1, link_radius, psi_alpha, ...), as do its attributes
     """
-    fields: typing.ClassVar[tuple] = ('n_robots', 'seed', 'run', 'sensing', 'controller', 'links', 'learning')
+    fields: typing.ClassVar[tuple] = ('n_robots', 'seed', 'run', 'sensing', 'controller', 'links', 'learning', 'blocked', 'footprint')
     controller: ControllerConfig
     learning: LearningConfig
     links: LinkConfig
@@ -687,6 +711,22 @@ class MissionConfig:
         """
         Raise ValueError naming the first bad field
         """
+    @property
+    def blocked(self) -> typing.Any:
+        """
+        cells no robot may enter, (nx, ny) bool, or None (no obstacles)
+        """
+    @blocked.setter
+    def blocked(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def footprint(self) -> float:
+        """
+        footprint radius (m) the blocked mask was inflated by, >= 0
+        """
+    @footprint.setter
+    def footprint(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
     @property
     def n_robots(self) -> int:
         """
@@ -734,6 +774,10 @@ class Mission:
         """
         Run steps until one raises events (returned as [(robot, kind)], kind one of EVENT_KINDS: 'stalled', 'arrived', 'gradient', 'wait_check', 'samples', 'end'; robot -1 for 'end') or max_steps ran ([])
         """
+    def blocked(self, i: typing.SupportsInt | typing.SupportsIndex, j: typing.SupportsInt | typing.SupportsIndex) -> bool:
+        """
+        Whether cell (i, j) is blocked (False without obstacles)
+        """
     def control(self, k: typing.SupportsInt | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         f of Eq. (9) at robot k's position, (2,)
@@ -746,7 +790,19 @@ class Mission:
         ...
     def destinations(self, robots: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], exclude: typing.Any = None, min_distance: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"], typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, 1]"]]:
         """
-        (targets (n, 2), found (n,)): Eq. (12) for each listed robot; exclude: None or one (nx, ny) bool mask (or None) per listed robot of cells it may not go to; cells nearer than min_distance (m) to the robot are not candidates either. found is False (and the target the robot's position) when no cell with P_l > Pbar is left
+        (targets (n, 2), found (n,)): Eq. (12) for each listed robot; exclude: None or one (nx, ny) bool mask (or None) per listed robot of cells it may not go to; cells nearer than min_distance (m) to the robot are not candidates either. found is False (and the target the robot's position) when no cell with P_l > Pbar is left. With obstacles psi(d) takes the shortest free path length; with run.stop_when_done a robot whose predicted connected region is explored is done: found False and the target where it should hold (see done())
+        """
+    def done(self) -> numpy.typing.NDArray[numpy.bool]:
+        """
+        (N,) bool: robots done (stop_when_done: their predicted connected region explored)
+        """
+    def done_time(self) -> list[float]:
+        """
+        (N,) the time each robot became done (NaN: not done)
+        """
+    def ended_early(self) -> bool:
+        """
+        Whether the mission ended before n_steps (stop_when_done)
         """
     def history(self) -> dict:
         """
@@ -877,6 +933,14 @@ class Obstacles:
     @property
     def heights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         ...
+def blocked_cells(grid: Grid, heights: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], robot_height: typing.SupportsFloat | typing.SupportsIndex, radius: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, n]"]:
+    """
+    (nx, ny) bool: cells with a top above robot_height, inflated by radius (m)
+    """
+def distance_field(grid: Grid, blocked: typing.Any, i: typing.SupportsInt | typing.SupportsIndex, j: typing.SupportsInt | typing.SupportsIndex, offset: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], numpy.typing.NDArray[numpy.int64]]:
+    """
+    (distance (nx, ny) m, +inf where unreachable; next (nx, ny) int64 flat index of the cell one edge nearer the source, -1 at the source and where unreachable): 8-connected Dijkstra from free cell (i, j), no corner cutting
+    """
 def find_destination(grid: typing.Any, info: typing.Any, Pbar: typing.SupportsFloat | typing.SupportsIndex, lambda_bar: typing.Any, varsigma: typing.SupportsFloat | typing.SupportsIndex, xi: typing.Any, exclude: typing.Any = None, min_distance: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], bool]:
     """
     (q (2,), found): Eq. (12) from a local assessment's information map info = 1/P_l, as Mission.destinations searches it for one robot
@@ -893,6 +957,10 @@ def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "
     """
     The authors' weighted least-squares channel fit
     """
+def inflate_obstacles(grid: Grid, obstacle: typing.Any, radius: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, n]"]:
+    """
+    (nx, ny) bool: cells whose centre is nearer than radius (m) to an obstacle cell's square
+    """
 def knife_edge_loss_db(nu: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Any:
     """
     J(nu) of ITU-R P.526 Eq. (31) in dB, 0 below its zero nu = -0.78062
@@ -900,6 +968,14 @@ def knife_edge_loss_db(nu: typing.Annotated[numpy.typing.ArrayLike, numpy.float6
 def profile_diffraction_db(s: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], heights: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], z_tx: typing.SupportsFloat | typing.SupportsIndex, z_rx: typing.SupportsFloat | typing.SupportsIndex, distance: typing.SupportsFloat | typing.SupportsIndex, wavelength: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> float:
     """
     Diffraction loss (dB) over a profile of tops (s, height) between two antennas
+    """
+def segment_free(grid: Grid, blocked: typing.Any, a: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"], b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]) -> bool:
+    """
+    Whether the segment a -> b crosses only free cells
+    """
+def shortest_path(grid: Grid, blocked: typing.Any, si: typing.SupportsInt | typing.SupportsIndex, sj: typing.SupportsInt | typing.SupportsIndex, gi: typing.SupportsInt | typing.SupportsIndex, gj: typing.SupportsInt | typing.SupportsIndex) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"], float]:
+    """
+    (points (m, 2) cell centres source .. goal, length m): a shortest free path; (0, 2) and inf when the goal is unreachable
     """
 def suggest_taper_range(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], n_neighbours: typing.SupportsInt | typing.SupportsIndex) -> float:
     """

@@ -637,7 +637,10 @@ def test_config_sections_and_their_flat_names() -> None:
         "controller",
         "links",
         "learning",
+        "blocked",
+        "footprint",
     )
+    assert c.blocked is None  # no obstacles
     assert "LinkConfig(kind='disk', radius=7.0" in repr(c)
     with pytest.raises(TypeError, match="MissionConfig has no field 'nope'; fields: n_robots"):
         core.MissionConfig(nope=1)
