@@ -38,7 +38,9 @@ def _grid(grid: Any) -> Any:
 def _mask(grid: Grid, mask: Any, name: str) -> NDArray[np.bool_]:
     a = np.asarray(mask)
     if a.dtype != np.bool_:
-        raise ValueError(f"{name} must be a boolean array of shape {grid.shape}, got dtype {a.dtype}")
+        raise ValueError(
+            f"{name} must be a boolean array of shape {grid.shape}, got dtype {a.dtype}"
+        )
     if a.shape != grid.shape:
         raise ValueError(f"{name} must have the grid's shape {grid.shape}, got {a.shape}")
     return np.ascontiguousarray(a)
@@ -119,5 +121,7 @@ def segment_free(grid: Grid, blocked: Any, a: Any, b: Any) -> bool:
     if not (np.all(np.isfinite(pa)) and np.all(np.isfinite(pb))):
         raise ValueError(f"a and b must be finite points, got {pa.tolist()} and {pb.tolist()}")
     if not bool(np.all(grid.contains(np.stack([pa, pb])))):
-        raise ValueError(f"a and b must lie inside the workspace, got {pa.tolist()} and {pb.tolist()}")
+        raise ValueError(
+            f"a and b must lie inside the workspace, got {pa.tolist()} and {pb.tolist()}"
+        )
     return bool(_core.segment_free(g, _mask(grid, blocked, "blocked"), pa, pb))

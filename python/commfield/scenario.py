@@ -523,11 +523,12 @@ class RunSection(_Section):
     )
     record_every: int = _param(1, "record the history every this many steps", kind="int", ge=1)
     stop_when_done: bool = _param(
-        False,
+        True,
         "end the mission once every robot is done: its predicted connected region (lambda-bar "
-        ">= 0.5) has no reachable unexplored cell left (P_l >= Pbar); a done robot returns to "
+        ">= 0.5) has no reachable unexplored cell left (P_l > Pbar); a done robot returns to "
         "where its packets last got through and stops (the run records when: done_time, "
-        "end_time); false: run to T (the paper)",
+        "end_time, ended_early); false: always run to T. The paper scenario's robots are "
+        "not done before T = 600 s, so its run is the same either way",
         kind="bool",
         quiet=True,
     )

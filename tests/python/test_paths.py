@@ -5,6 +5,7 @@ limits in every mode, and a mission that ends once the connected region is explo
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
@@ -109,7 +110,7 @@ def test_shortest_path_is_free_connected_and_as_long_as_the_distance(seed: int) 
     assert steps.max() == 1 and (steps.sum(axis=1) >= 1).all()
     seg = np.hypot(*np.diff(pts, axis=0).T)
     assert seg.sum() == pytest.approx(length, rel=1e-12)
-    for a, b in zip(pts[:-1], pts[1:]):
+    for a, b in itertools.pairwise(pts):
         assert paths.segment_free(g, blocked, a, b)
     # An unreachable goal: no path.
     walled = np.zeros(g.shape, dtype=bool)
@@ -273,13 +274,15 @@ def test_mode_two_follows_the_shortest_free_path() -> None:
     pos = np.asarray(m.history()["position"])[:, 0]
     assert not in_blocked(blocked, pos).any()
     travelled = np.hypot(*np.diff(pos, axis=0).T).sum()
-    _, length = paths.shortest_path(g, blocked, tuple(cell_of(g, start)[0]), tuple(cell_of(g, goal)[0]))
+    _, length = paths.shortest_path(
+        g, blocked, tuple(cell_of(g, start)[0]), tuple(cell_of(g, goal)[0])
+    )
     assert length > 3 * np.hypot(*(goal - start))  # around the wall's far end
     # The robot drove the path: no longer than it (between cells it heads for the next
     # cell's centre, which cuts a path corner inside free cells), no real shortcut, and
     # every step's segment free.
     assert 0.95 * length <= travelled <= length + 1e-9
-    for a, b in zip(pos[:-1], pos[1:]):
+    for a, b in itertools.pairwise(pos):
         assert paths.segment_free(g, blocked, a, b)
     # Eq. (13) along the path: the remaining length L shrinks by exp(-kappa2 dt) each step
     # (the first two steps stay on the path's first segment).
@@ -319,8 +322,11 @@ def test_speed_limit_holds_in_every_mode(with_obstacles: bool) -> None:
     extra: dict[str, Any] = {"blocked": maze(NX, NY)} if with_obstacles else {}
     c = kernel_config(speed_limit=v, kappa1=0.5, kappa2=5.0, **extra)
     m = _core.Mission(kernel_grid(), c)
-    m.set_robots(np.array([[1.0, 1.0], [2.0, 18.0]]), np.array([1, 2], np.int32),
-                 np.array([[1.0, 1.0], [3.0, 15.0]]))
+    m.set_robots(
+        np.array([[1.0, 1.0], [2.0, 18.0]]),
+        np.array([1, 2], np.int32),
+        np.array([[1.0, 1.0], [3.0, 15.0]]),
+    )
     drive(m)
     hist = m.history()
     pos, mode = np.asarray(hist["position"]), np.asarray(hist["mode"])
@@ -332,16 +338,21 @@ def test_speed_limit_holds_in_every_mode(with_obstacles: bool) -> None:
         assert moving.size > 0 and moving.max() == pytest.approx(v * 0.1, rel=1e-9)
 
 
-def test_acceleration_limit() -> None:
-    a = 0.5
-    c = kernel_config(n_robots=1, n_steps=200, accel_limit=a, kappa1=0.5)
+@pytest.mark.parametrize(("mode", "a"), [(1, 2.0), (2, 0.5)])
+def test_acceleration_limit(mode: int, a: float) -> None:
+    c = kernel_config(n_robots=1, n_steps=100, accel_limit=a, kappa1=0.5, eps1=1e-9)
     m = _core.Mission(kernel_grid(), c)
-    m.set_robots(np.array([[5.0, 10.0]]), np.array([2], np.int32), np.array([[25.0, 10.0]]))
-    m.advance(200)
+    # Mode 1 starts by the workspace's edge (its clipped disk gives f != 0), mode 2 far from q*.
+    start = np.array([[0.6, 10.0]]) if mode == 1 else np.array([[5.0, 10.0]])
+    m.set_robots(start, np.array([mode], np.int32), np.array([[25.0, 10.0]]))
+    while m.step() < 100:
+        m.advance(100)
     pos = np.asarray(m.history()["position"])[:, 0]
     speed = np.hypot(*np.diff(pos, axis=0).T) / 0.1
     assert speed[0] == pytest.approx(a * 0.1, rel=1e-12)  # from rest
     assert np.diff(speed).max() <= a * 0.1 * (1 + 1e-9)
+    # It does reach its mode's speed (kappa1 = 0.5 m/s, or Eq. 13's kappa2 |q* - xi|).
+    assert speed.max() > 0.45
 
 
 def test_bad_positions_and_targets_with_obstacles() -> None:
@@ -400,3 +411,46 @@ def test_stop_when_done_ends_the_run_early_in_connected_cells() -> None:
     m2.set_robots(np.array([[1.0, 1.0], [6.0, 6.0]]), np.array([1, 1], np.int32), np.zeros((2, 2)))
     drive(m2)
     assert not m2.ended_early() and m2.step() == 3000
+
+
+# ---------------------------------------------------------------------------------- a run
+
+
+class _MazeAware(cf.CommunicationAware):
+    """The aware planner on a kernel whose robots drive among the walls of ``heights``."""
+
+    def __init__(self, heights: np.ndarray, footprint: float) -> None:
+        super().__init__()
+        self.heights = heights
+        self.footprint = footprint
+
+    def configure(self, config: Any, scenario: cf.Scenario) -> None:
+        from commfield.world import set_motion_obstacles
+
+        g = cf.Grid(size=scenario.workspace.size, cell=scenario.workspace.cell)
+        set_motion_obstacles(config, g, self.heights, robot_height=0.3, footprint=self.footprint)
+
+
+def test_a_run_among_walls_keeps_every_robot_in_free_cells() -> None:
+    sc = cf.Scenario.paper().replace(
+        **{
+            "workspace.size": (40.0, 30.0),
+            "channel.base": (5.0, 5.0),
+            "robots.start": ((3.0, 3.0), (3.0, 25.0)),
+            "run.T": 150.0,
+        }
+    )
+    g = cf.Grid(size=(40.0, 30.0), cell=0.5)
+    heights = np.where(maze(*g.shape), 2.5, 0.0)
+    heights[30:34, 10:14] = 0.2  # lower than the robots' 0.3 m: passable
+    footprint = 0.3
+    blocked = paths.free_space_mask(g, heights, 0.3, footprint)
+    run = cf.run(sc, strategy=_MazeAware(heights, footprint))
+    pos = run.dataset["position"].values
+    ij = cell_of(g, pos.reshape(-1, 2))
+    assert blocked[ij[:, 0], ij[:, 1]].sum() == 0
+    assert pos.shape[0] >= 2
+    assert "end_time" in run.dataset.attrs and "done_time" in run.dataset.attrs
+    # The inflated walls are wider than the walls themselves (footprint 0.3 m > h / 2).
+    assert blocked.sum() > (heights > 0.3).sum()
+    assert not blocked[30:34, 10:14].all()
