@@ -5,6 +5,8 @@
 #include <limits>
 #include <vector>
 
+#include "commfield/paths.hpp"
+
 namespace commfield {
 
 ControlTerms controller_terms(const Grid& g, const Disk& disk, const GridMap& info,
@@ -61,8 +63,6 @@ Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
   require_grid_shape(info, g, "info");
   require_grid_shape(lambda_bar, g, "lambda_bar");
   if (limits.exclude) require_grid_shape(*limits.exclude, g, "exclude");
-  if (limits.path_distance) require_grid_shape(*limits.path_distance, g, "path_distance");
-  const double* paths = limits.path_distance ? limits.path_distance->data() : nullptr;
   require_nonnegative("min_distance", limits.min_distance);
   const bool* excluded = limits.exclude ? limits.exclude->data() : nullptr;
   Destination best;
@@ -72,7 +72,7 @@ Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
   // Since lambda_bar <= 1, a cell at distance d scores at most exp(-varsigma d): visit rows
   // and, within a row, cells outward from the robot and stop on each side once that bound
   // falls below the best score (ties keep the lowest flat index, as a full scan would). The
-  // restrictions only remove candidates and path lengths only lengthen d, so the bound stands.
+  // restrictions only remove candidates, so the bound stands.
   const int ic = std::clamp(static_cast<int>(std::floor((xi.x() - g.x0()) / g.cell())), 0, nx - 1);
   const int jc = std::clamp(static_cast<int>(std::floor((xi.y() - g.y0()) / g.cell())), 0, ny - 1);
   auto consider = [&](int i, int j, double dx2) {
@@ -82,9 +82,7 @@ Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
     const double dy = g.cy(j) - xi.y();
     const double d = std::sqrt(dx2 + dy * dy);
     if (d < limits.min_distance) return;
-    // A path is no shorter than the straight line: the bounds below still hold.
-    const double score = lam * std::exp(-varsigma * (paths ? paths[f] : d));
-    if (paths && !std::isfinite(paths[f])) return;
+    const double score = lam * std::exp(-varsigma * d);
     if (score > best_score || (score == best_score && best.found && f < best.cell)) {
       best_score = score;
       best.cell = f;
@@ -121,6 +119,48 @@ Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
     if (right && s > 0) right = ic + s < nx && row(ic + s);
     if (s == 0 && ic + 1 >= nx) right = false;
   }
+  return best;
+}
+
+CellOf cell_of_point(const Grid& g, const Eigen::Vector2d& xi) {
+  const int i = std::clamp(static_cast<int>(std::floor((xi.x() - g.x0()) / g.cell())), 0, g.nx() - 1);
+  const int j = std::clamp(static_cast<int>(std::floor((xi.y() - g.y0()) / g.cell())), 0, g.ny() - 1);
+  const double ox = xi.x() - g.cx(i), oy = xi.y() - g.cy(j);
+  return {i, j, std::sqrt(ox * ox + oy * oy)};
+}
+
+Destination find_destination_on_paths(const Grid& g, const GridMap& info, double Pbar,
+                                      const GridMap& lambda_bar, double varsigma,
+                                      const Eigen::Vector2d& xi, const BoolMapRef& blocked,
+                                      const DestinationLimits& limits) {
+  require_grid_shape(info, g, "info");
+  require_grid_shape(lambda_bar, g, "lambda_bar");
+  if (limits.exclude) require_grid_shape(*limits.exclude, g, "exclude");
+  require_nonnegative("min_distance", limits.min_distance);
+  const bool* excluded = limits.exclude ? limits.exclude->data() : nullptr;
+  const double* I = info.data();
+  const double* L = lambda_bar.data();
+  const int ny = g.ny();
+  Destination best;
+  best.q = xi;
+  double best_score = -std::numeric_limits<double>::infinity();
+  const CellOf c = cell_of_point(g, xi);
+  (void)distance_field(g, blocked, c.i, c.j, c.offset, [&](long f, double d) {
+    if (std::exp(-varsigma * d) < best_score) return false;  // no farther cell can win
+    const double lam = L[f];
+    if (lam < best_score || !(1.0 / I[f] > Pbar) || (excluded && excluded[f])) return true;
+    const int i = static_cast<int>(f / ny), j = static_cast<int>(f % ny);
+    const double dx = g.cx(i) - xi.x(), dy = g.cy(j) - xi.y();
+    if (std::sqrt(dx * dx + dy * dy) < limits.min_distance) return true;
+    const double score = lam * std::exp(-varsigma * d);
+    if (score > best_score || (score == best_score && best.found && f < best.cell)) {
+      best_score = score;
+      best.cell = f;
+      best.q = Eigen::Vector2d(g.cx(i), g.cy(j));
+      best.found = true;
+    }
+    return true;
+  });
   return best;
 }
 

@@ -233,11 +233,19 @@ const DistanceField& Mission::route(int k) {
   if (cfg_.blocked.data()[t])
     bad("target of robot " + str(k) + " (mode 2) = (" + str(target_(k, 0)) + ", " +
         str(target_(k, 1)) + ") lies in a blocked cell");
-  if (!route_[kk] || route_[kk]->source != t) {
+  const long here = static_cast<long>(cell_index(pos_(k, 0), pos_(k, 1)));
+  if (!route_[kk] || route_[kk]->source != t || !route_[kk]->reachable(here)) {
+    // Dijkstra from the target until a little beyond the robot's cell: every cell the robot
+    // passes on its way is nearer the target, so settled.
     const int ti = static_cast<int>(t / grid_.ny()), tj = static_cast<int>(t % grid_.ny());
-    route_[kk] = distance_field(grid_, cfg_.blocked, ti, tj);
+    double limit = std::numeric_limits<double>::infinity();
+    const double margin = 2.0 * grid_.cell();
+    route_[kk] = distance_field(grid_, cfg_.blocked, ti, tj, 0.0, [&](long f, double d) {
+      if (f == here) limit = d + margin;
+      return d <= limit;
+    });
   }
-  if (!route_[kk]->reachable(static_cast<long>(cell_index(pos_(k, 0), pos_(k, 1)))))
+  if (!route_[kk]->reachable(here))
     bad("target of robot " + str(k) + " (mode 2) = (" + str(target_(k, 0)) + ", " +
         str(target_(k, 1)) + ") cannot be reached from its position (" + str(pos_(k, 0)) +
         ", " + str(pos_(k, 1)) + ") without entering a blocked cell");
@@ -322,15 +330,6 @@ Mission::Destinations Mission::destinations(const std::vector<int>& robots,
     DestinationLimits limits;
     limits.min_distance = min_distance;
     if (!exclude.empty() && exclude[rr].size() > 0) limits.exclude = &exclude[rr];
-    // With obstacles: psi(d) over the shortest free path from the robot (Eq. 12).
-    std::optional<DistanceField> paths;
-    if (obstacles()) {
-      const long c = static_cast<long>(cell_index(pos_(k, 0), pos_(k, 1)));
-      const int ci = static_cast<int>(c / grid_.ny()), cj = static_cast<int>(c % grid_.ny());
-      const double ox = pos_(k, 0) - grid_.cx(ci), oy = pos_(k, 1) - grid_.cy(cj);
-      paths = distance_field(grid_, cfg_.blocked, ci, cj, std::sqrt(ox * ox + oy * oy));
-      limits.path_distance = &paths->distance;
-    }
     if (cfg_.run.stop_when_done && explored(k, limits)) {
       const auto kk = static_cast<std::size_t>(k);
       if (!done_[kk]) {
@@ -342,9 +341,14 @@ Mission::Destinations Mission::destinations(const std::vector<int>& robots,
       out.found(r) = false;
       continue;
     }
+    const Eigen::Vector2d xi = pos_.row(k).transpose();
+    // With obstacles psi(d) takes the shortest free path from the robot (Eq. 12).
     const Destination d =
-        find_destination(grid_, local(k).information(), cfg_.controller.Pbar,
-                         conn(k).lambda_bar(), cfg_.controller.varsigma, pos_.row(k).transpose(), limits);
+        obstacles() ? find_destination_on_paths(grid_, local(k).information(), cfg_.controller.Pbar,
+                                                conn(k).lambda_bar(), cfg_.controller.varsigma, xi,
+                                                cfg_.blocked, limits)
+                    : find_destination(grid_, local(k).information(), cfg_.controller.Pbar,
+                                       conn(k).lambda_bar(), cfg_.controller.varsigma, xi, limits);
     out.targets.row(r) = d.q.transpose();
     out.found(r) = d.found;
   }
@@ -352,18 +356,26 @@ Mission::Destinations Mission::destinations(const std::vector<int>& robots,
 }
 
 // Whether robot k has nothing left to explore in its predicted connected region: no cell
-// with lambda_bar >= connected_level and P_k > Pbar that it may go to (reachable, not
-// excluded).
+// with lambda_bar >= connected_level and P_k > Pbar that it may go to (not excluded; with
+// obstacles reachable: a Dijkstra from the robot that stops at the first such cell).
 bool Mission::explored(int k, const DestinationLimits& limits) const {
   const double* I = local(k).information().data();
   const double* L = conn(k).lambda_bar().data();
   const bool* X = limits.exclude ? limits.exclude->data() : nullptr;
-  const double* D = limits.path_distance ? limits.path_distance->data() : nullptr;
   const double level = cfg_.controller.connected_level, Pbar = cfg_.controller.Pbar;
-  for (long f = 0; f < grid_.size(); ++f)
-    if (L[f] >= level && 1.0 / I[f] > Pbar && !(X && X[f]) && !(D && !std::isfinite(D[f])))
-      return false;
-  return true;
+  auto open = [&](long f) { return L[f] >= level && 1.0 / I[f] > Pbar && !(X && X[f]); };
+  if (!obstacles()) {
+    for (long f = 0; f < grid_.size(); ++f)
+      if (open(f)) return false;
+    return true;
+  }
+  bool found = false;
+  const CellOf c = cell_of_point(grid_, pos_.row(k).transpose());
+  (void)distance_field(grid_, cfg_.blocked, c.i, c.j, 0.0, [&](long f, double) {
+    found = open(f);
+    return !found;
+  });
+  return !found;
 }
 
 // ---------------------------------------------------------------------------------- stepping

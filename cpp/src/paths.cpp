@@ -1,6 +1,7 @@
 #include "commfield/paths.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 #include <queue>
 #include <sstream>
@@ -67,6 +68,11 @@ BoolMap blocked_cells(const Grid& g, const GridMapRef& heights, double robot_hei
 
 DistanceField distance_field(const Grid& g, const BoolMapRef& blocked, int i, int j,
                              double offset) {
+  return distance_field(g, blocked, i, j, offset, nullptr);
+}
+
+DistanceField distance_field(const Grid& g, const BoolMapRef& blocked, int i, int j,
+                             double offset, const std::function<bool(long, double)>& visit) {
   require_grid_shape(blocked, g, "blocked");
   const int nx = g.nx(), ny = g.ny();
   if (i < 0 || i >= nx || j < 0 || j >= ny)
@@ -87,6 +93,7 @@ DistanceField distance_field(const Grid& g, const BoolMapRef& blocked, int i, in
   const double h = g.cell(), hd = std::sqrt(2.0) * h;
   using Item = std::pair<double, long>;  // (distance, flat): the smallest first
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+  std::vector<std::uint8_t> settled(visit ? static_cast<std::size_t>(g.size()) : 0, 0);
   D[f.source] = offset;
   heap.emplace(offset, f.source);
   while (!heap.empty()) {
@@ -94,6 +101,17 @@ DistanceField distance_field(const Grid& g, const BoolMapRef& blocked, int i, in
     const long c = heap.top().second;
     heap.pop();
     if (d > D[c]) continue;  // a stale entry
+    if (visit) {
+      settled[static_cast<std::size_t>(c)] = 1;
+      if (!visit(c, d)) {  // stopped: only the settled cells are exact; forget the others
+        for (long k = 0; k < g.size(); ++k)
+          if (!settled[static_cast<std::size_t>(k)]) {
+            D[k] = inf;
+            f.next[static_cast<std::size_t>(k)] = -1;
+          }
+        return f;
+      }
+    }
     const int ci = static_cast<int>(c / ny), cj = static_cast<int>(c % ny);
     auto relax = [&](int a, int b, double cost) {
       const long n = g.flat(a, b);

@@ -41,20 +41,35 @@ struct Destination {
 struct DestinationLimits {
   const BoolMap* exclude = nullptr;  ///< grid-shaped; true: not a candidate (null: none)
   double min_distance = 0.0;         ///< cells whose centre is nearer to xi (m) are not candidates
-  /// grid-shaped path lengths from xi (m, >= the straight distance; +inf: unreachable, no
-  /// candidate), the d of psi(d) in place of |q - xi| (null: the straight distance)
-  const GridMap* path_distance = nullptr;
 };
 
 /// @brief Eq. (12): q* = argmax over the cells with P_l(q) = 1/info(q) > Pbar (the set U_l of
 /// Eq. 11), outside `limits.exclude` and at least `limits.min_distance` from xi, of
-/// lambda_bar(q) exp(-varsigma |q - xi|), over cell centres (|q - xi| replaced by
-/// limits.path_distance when given); ties go to the lowest flat index.
+/// lambda_bar(q) exp(-varsigma |q - xi|), over cell centres; ties go to the lowest flat index.
 /// Throws std::invalid_argument for maps or a mask of another shape than the grid's, or a
 /// negative or non-finite minimum distance.
 Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
                              const GridMap& lambda_bar, double varsigma,
                              const Eigen::Vector2d& xi, const DestinationLimits& limits = {});
+
+/// @brief Eq. (12) among obstacles (`blocked`, true: blocked): the same argmax with d the
+/// shortest free path length from xi instead of |q - xi| (from xi to its cell's centre,
+/// then over the free cells as paths.hpp's distance_field), over the cells reachable from
+/// xi's cell, which must be free. A Dijkstra from that cell that stops once exp(-varsigma d)
+/// falls below the best score (lambda_bar <= 1, so no farther cell can win). min_distance
+/// still compares the straight distance |q - xi|.
+Destination find_destination_on_paths(const Grid& g, const GridMap& info, double Pbar,
+                                      const GridMap& lambda_bar, double varsigma,
+                                      const Eigen::Vector2d& xi, const BoolMapRef& blocked,
+                                      const DestinationLimits& limits = {});
+
+/// @brief The cell (i, j) of a point inside the workspace (the upper edges belong to the last
+/// cells) and the point's distance to that cell's centre.
+struct CellOf {
+  int i, j;
+  double offset;
+};
+CellOf cell_of_point(const Grid& g, const Eigen::Vector2d& xi);
 
 /// @brief One step of Eq. (13), xi' = kappa2 (q* - xi), integrated exactly:
 /// xi <- q* + (xi - q*) exp(-kappa2 dt). With a speed limit v > 0, while kappa2 |q* - xi| > v

@@ -11,6 +11,7 @@
 /// cell centres never touches a blocked cell.
 #include <Eigen/Core>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <vector>
 
@@ -47,6 +48,12 @@ struct DistanceField {
 /// cell's centre). Deterministic: a binary heap ordered by (distance, flat index).
 DistanceField distance_field(const Grid& g, const BoolMapRef& blocked, int i, int j,
                              double offset = 0.0);
+
+/// @brief distance_field that calls visit(flat, distance) on each cell as Dijkstra settles
+/// it (in order of distance, the source first) and stops when visit returns false: cells
+/// not settled by then keep +inf (and next -1), so the field is exact only up to there.
+DistanceField distance_field(const Grid& g, const BoolMapRef& blocked, int i, int j,
+                             double offset, const std::function<bool(long, double)>& visit);
 
 /// @brief The shortest free path from the field's source to cell (i, j) as the centres of the
 /// cells it passes, source first, goal last (not smoothed: each segment joins two neighbours,
