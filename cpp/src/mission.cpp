@@ -336,8 +336,14 @@ Mission::Destinations Mission::destinations(const std::vector<int>& robots,
         done_[kk] = 1;
         done_time_[kk] = time();
       }
-      const bool here = delivers(k) || !std::isfinite(last_delivered_(k, 0));
-      out.targets.row(r) = here ? pos_.row(k) : last_delivered_.row(k);
+      // Hold where it is if its packets get through, else at the centre of the cell it last
+      // delivered from (a connected cell; arrive_tol <= h / 2 arrives inside it).
+      if (delivers(k) || !std::isfinite(last_delivered_(k, 0))) {
+        out.targets.row(r) = pos_.row(k);
+      } else {
+        const CellOf c = cell_of_point(grid_, last_delivered_.row(k).transpose());
+        out.targets.row(r) = Eigen::RowVector2d(grid_.cx(c.i), grid_.cy(c.j));
+      }
       out.found(r) = false;
       continue;
     }
@@ -633,7 +639,12 @@ std::vector<Event> Mission::advance(std::int64_t max_steps) {
     if (step_ >= cfg_.run.n_steps || ended_early_) return {{-1, EventKind::End}};
     if (all_done()) {  // the mission ends now; its last state is the history's last row
       ended_early_ = true;
-      if (hist_.time.back() != time()) record();
+      if (hist_.time.back() != time()) {
+        record();
+      } else {  // the last row is this step's: it takes the stops decided after it
+        const std::size_t n = static_cast<std::size_t>(cfg_.n_robots);
+        std::copy(mode_.begin(), mode_.end(), hist_.mode.end() - static_cast<std::ptrdiff_t>(n));
+      }
       return {{-1, EventKind::End}};
     }
     events_.clear();

@@ -276,7 +276,8 @@ class CommunicationAware(Strategy):
         self._waits: dict[int, _Wait] = {}
         self._anchor: dict[int, tuple[float, float]] = {}
         self._excluded: dict[int, NDArray[np.bool_]] = {}
-        self._holding: set[int] = set()  # done robots on their way to a connected cell
+        # Done robots on their way to a connected cell: robot -> (hold target, approaches).
+        self._holding: dict[int, tuple[tuple[float, float], int]] = {}
         self.no_signal_spots: dict[int, list[tuple[float, float]]] = {}
         self._x = ctx.grid.x()
         self._y = ctx.grid.y()
@@ -290,9 +291,9 @@ class CommunicationAware(Strategy):
         for k, kind in events:
             if k < 0:
                 continue
-            if k in self._holding:  # done (run.stop_when_done): stop once at the hold target
+            if k in self._holding:  # done (run.stop_when_done): stop in the connected cell
                 if kind == "arrived":
-                    out[k] = Decision(k, Mode.STOPPED)
+                    out[k] = self._hold(k, connected is not None and bool(connected[k]))
                 continue
             if kind == "gradient" or (kind == "arrived" and connected is not None and connected[k]):
                 out[k] = Decision(k, Mode.GRADIENT)
@@ -357,7 +358,7 @@ class CommunicationAware(Strategy):
                 hold = (float(targets[r, 0]), float(targets[r, 1]))
                 if hold != (float(pos[k, 0]), float(pos[k, 1])):
                     out[k] = Decision(k, Mode.GOTO, hold)
-                    self._holding.add(k)
+                    self._holding[k] = (hold, 0)
                 else:
                     out[k] = Decision(k, Mode.STOPPED)
                 self._waits.pop(k, None)
@@ -381,6 +382,16 @@ class CommunicationAware(Strategy):
                     self._waits.pop(k, None)
                 # else: keep waiting, no decision.
         return out
+
+    def _hold(self, k: int, connected: bool) -> Decision:
+        """A done robot arrived near its hold target: stop there once its packets get
+        through; else keep approaching (Eq. 13 brings it into the target's cell within a
+        few steps), at most 100 times."""
+        hold, n = self._holding[k]
+        if connected or n >= 100:
+            return Decision(k, Mode.STOPPED)
+        self._holding[k] = (hold, n + 1)
+        return Decision(k, Mode.GOTO, hold)
 
     # -- no-signal spots ------------------------------------------------------------------
     def _mark_no_signal(self, k: int, ctx: Context) -> None:

@@ -403,6 +403,7 @@ def test_stop_when_done_ends_the_run_early_in_connected_cells() -> None:
         assert (np.asarray(m.P_local(k))[region] < 0.05).all()
     hist = m.history()
     assert np.asarray(hist["time"])[-1] == pytest.approx(m.time())
+    assert (np.asarray(hist["mode"])[-1] == 0).all()  # the last row is the final state
     # Without stop_when_done the same run goes on to n_steps.
     c2 = kernel_config(n_steps=3000, stop_when_done=False, blocked=maze(NX, NY), arrive_tol=0.2)
     m2 = _core.Mission(kernel_grid(), c2)

@@ -143,7 +143,8 @@ struct History {
 ///     Eq. (13) integrated exactly, L <- L exp(-kappa2 dt), or moving at the speed limit;
 ///  6. t = step * dt; after step n_steps the event "end" (robot -1) and no more motion (with
 ///     stop_when_done also before a step once every robot is done and stopped);
-///  7. every record_every steps a history row (delivered: the flags of step 1).
+///  7. every record_every steps a history row (delivered: the flags of step 1); an early end
+///     (stop_when_done) ends the history with a row of the final state (modes all 0).
 /// The first history row (t = 0) is recorded by the first advance(). A seed fixes a run bit
 /// for bit for a given build (the SIMD reductions' order is the compiler's).
 class Mission {
@@ -218,7 +219,8 @@ class Mission {
   /// With run.stop_when_done, a robot whose predicted connected region is explored (no
   /// cell with lambda_bar >= connected_level, P_l > Pbar, reachable and not excluded) is
   /// done: found = false and the target is where it should hold: its position if it
-  /// delivers from there, else the last position it delivered from (its position if none).
+  /// delivers from there, else the centre of the cell it last delivered from (its position
+  /// if none).
   /// The first such search records the robot's done time.
   Destinations destinations(const std::vector<int>& robots,
                             const std::vector<BoolMap>& exclude = {},
