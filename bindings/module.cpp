@@ -11,6 +11,7 @@ void register_mission_config(py::module_& m);
 void register_mission(py::module_& m);
 void register_obstacles(py::module_& m);
 void register_trend(py::module_& m);
+void register_paths(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "commfield's compiled numeric core (private: import commfield instead)";
@@ -24,4 +25,5 @@ PYBIND11_MODULE(_core, m) {
   register_learning(m);
   register_mission_config(m);
   register_mission(m);
+  register_paths(m);
 }

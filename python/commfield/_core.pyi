@@ -7,7 +7,7 @@ import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['Base', 'ChannelParams', 'ControllerConfig', 'CovarianceBounds', 'EVENT_KINDS', 'EdgeMethod', 'FitReport', 'FitResult', 'Grid', 'Kriging', 'LearningConfig', 'Likelihood', 'LinkConfig', 'LocalKriging', 'Mission', 'MissionConfig', 'MleOptions', 'Mode', 'ObstacleCovariates', 'Obstacles', 'RunConfig', 'SensingConfig', 'SparseFitResult', 'SparseLikelihood', 'SparseMleOptions', 'TrendCovariates', 'WlsOptions', 'covariate_names', 'find_destination', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'knife_edge_loss_db', 'profile_diffraction_db', 'suggest_taper_range', 'wendland_taper']
+__all__: list[str] = ['Base', 'ChannelParams', 'ControllerConfig', 'CovarianceBounds', 'EVENT_KINDS', 'EdgeMethod', 'FitReport', 'FitResult', 'Grid', 'Kriging', 'LearningConfig', 'Likelihood', 'LinkConfig', 'LocalKriging', 'Mission', 'MissionConfig', 'MleOptions', 'Mode', 'Obstacles', 'RunConfig', 'SensingConfig', 'SparseFitResult', 'SparseLikelihood', 'SparseMleOptions', 'WlsOptions', 'blocked_cells', 'distance_field', 'find_destination', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'inflate_obstacles', 'knife_edge_loss_db', 'profile_diffraction_db', 'segment_free', 'shortest_path', 'suggest_taper_range', 'wendland_taper']
 class Grid:
     """
     Axis-aligned rectangle of square cells
@@ -41,7 +41,7 @@ class ChannelParams:
     """
     Channel parameters (dB, dB^2, m)
     """
-    def __init__(self, K_PL: typing.SupportsFloat | typing.SupportsIndex, n_PL: typing.SupportsFloat | typing.SupportsIndex, zeta2: typing.SupportsFloat | typing.SupportsIndex, beta: typing.SupportsFloat | typing.SupportsIndex, omega2: typing.SupportsFloat | typing.SupportsIndex, trend_extra: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> None:
+    def __init__(self, K_PL: typing.SupportsFloat | typing.SupportsIndex, n_PL: typing.SupportsFloat | typing.SupportsIndex, zeta2: typing.SupportsFloat | typing.SupportsIndex, beta: typing.SupportsFloat | typing.SupportsIndex, omega2: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def K_PL(self) -> float:
@@ -55,11 +55,6 @@ class ChannelParams:
     @property
     def omega2(self) -> float:
         ...
-    @property
-    def trend_extra(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
-        """
-        coefficients of the extra trend covariates (empty: the paper's trend)
-        """
     @property
     def zeta2(self) -> float:
         ...
@@ -78,113 +73,11 @@ class Base:
     @property
     def y(self) -> float:
         ...
-class EdgeMethod:
-    """
-    How the edges of a profile combine into one loss
-    
-    Members:
-    
-      single
-    
-      deygout
-    """
-    __members__: typing.ClassVar[dict[str, EdgeMethod]]
-    deygout: typing.ClassVar[EdgeMethod]
-    single: typing.ClassVar[EdgeMethod]
-    @typing.overload
-    def __eq__(self, other: EdgeMethod) -> bool:
-        ...
-    @typing.overload
-    def __eq__(self, other: typing.Any) -> bool:
-        ...
-    def __getstate__(self) -> int:
-        ...
-    def __hash__(self) -> int:
-        ...
-    def __index__(self) -> int:
-        ...
-    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __int__(self) -> int:
-        ...
-    @typing.overload
-    def __ne__(self, other: EdgeMethod) -> bool:
-        ...
-    @typing.overload
-    def __ne__(self, other: typing.Any) -> bool:
-        ...
-    def __repr__(self) -> str:
-        ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __str__(self) -> str:
-        ...
-    @property
-    def name(self) -> str:
-        ...
-    @property
-    def value(self) -> int:
-        ...
-class Obstacles:
-    """
-    Obstacle tops on the grid and the paths over them
-    """
-    def __init__(self, grid: Grid, heights: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], antenna_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    def check_base(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    def geometry_at(self, points: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
-        """
-        (los, obstructed_length, crossings, diffraction_db) at each row of points
-        """
-    def geometry_map(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
-        """
-        (los, obstructed_length, crossings, diffraction_db) per cell, flat index i * ny + j
-        """
-    def profile(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
-        """
-        Diffraction profile of one path: rows (s, top height), metres
-        """
-    def profile_height(self, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> float:
-        """
-        Bilinear interpolation of the cell-centre tops at (x, y)
-        """
-    @property
-    def antenna_height(self) -> float:
-        ...
-    @property
-    def heights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
-        ...
-class TrendCovariates:
-    """
-    Extra columns g_1(q) .. g_k(q) of the trend G(q) theta
-    """
-    def gradients(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]]:
-        """
-        (d/dx, d/dy), each (n, k), per metre
-        """
-    def values(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
-        """
-        (n, k): each covariate at each row of Q
-        """
-    @property
-    def names(self) -> list[str]:
-        ...
-    @property
-    def size(self) -> int:
-        ...
-class ObstacleCovariates(TrendCovariates):
-    """
-    Trend covariates from the path geometry over obstacles
-    """
-    fd_step_cells: typing.ClassVar[float] = 0.0001
-    def __init__(self, obstacles: Obstacles, base: Base, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod, kinds: collections.abc.Sequence[str]) -> None:
-        ...
 class Kriging:
     """
     Eq. (4) prediction conditioned on SNR samples
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, covariates: TrendCovariates | None = None) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base) -> None:
         ...
     def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
@@ -205,7 +98,7 @@ class LocalKriging:
     """
     Eq. (4) prediction from the k nearest samples of each query
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, k: typing.SupportsInt | typing.SupportsIndex, covariates: TrendCovariates | None = None) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, k: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
@@ -232,29 +125,15 @@ class Likelihood:
     """
     Gaussian log-likelihood of SNR samples
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, covariates: TrendCovariates | None = None) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base) -> None:
         ...
-    def full(self, params: ChannelParams) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
+    def full(self, params: ChannelParams) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]]:
         """
-        (loglik, grad in K_PL, n_PL, c..., zeta2, beta, omega2)
+        (loglik, grad in K_PL, n_PL, zeta2, beta, omega2)
         """
-    def observed_information(self, params: ChannelParams) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+    def profiled(self, theta: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]]:
         """
-        minus the Hessian of full in (K_PL, n_PL, c..., zeta2, beta, omega2)
-        """
-    def profiled(self, theta: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
-        """
-        (loglik, grad, trend (K_PL, n_PL, c...)) at theta = log(zeta2, beta, omega2)
-        """
-    @property
-    def gamma(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
-        """
-        the trend's columns at the samples
-        """
-    @property
-    def trend_size(self) -> int:
-        """
-        2 + k
+        (loglik, grad, trend) at theta = log(zeta2, beta, omega2)
         """
 class SparseLikelihood:
     """
@@ -459,9 +338,9 @@ class FitReport:
     def n_evaluations(self) -> int:
         ...
     @property
-    def stderr(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+    def stderr(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
         """
-        standard errors of (K_PL, n_PL, c..., zeta2, beta, omega2); NaN: not available
+        standard errors of (K_PL, n_PL, zeta2, beta, omega2); NaN: not available
         """
 class FitResult:
     """
@@ -501,7 +380,7 @@ class RunConfig:
     """
     The run: step, length and history period
     """
-    fields: typing.ClassVar[tuple] = ('dt', 'n_steps', 'record_every')
+    fields: typing.ClassVar[tuple] = ('dt', 'n_steps', 'record_every', 'stop_when_done')
     def __init__(self, **kwargs) -> None:
         """
         Defaults, then the given fields (keywords)
@@ -535,6 +414,14 @@ class RunConfig:
         """
     @record_every.setter
     def record_every(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stop_when_done(self) -> bool:
+        """
+        end early once every robot is done (connected region explored) and stopped
+        """
+    @stop_when_done.setter
+    def stop_when_done(self, arg0: bool) -> None:
         ...
 class SensingConfig:
     """
@@ -595,7 +482,7 @@ class ControllerConfig:
     """
     The controller (Eqs. 8, 9, 12, 13) and its events
     """
-    fields: typing.ClassVar[tuple] = ('Pbar', 'kappa1', 'kappa2', 'rho', 'eps1', 'varsigma', 'speed_limit', 'arrive_tol', 'mode2_exit_on_gradient', 'wait_check_steps')
+    fields: typing.ClassVar[tuple] = ('Pbar', 'kappa1', 'kappa2', 'rho', 'eps1', 'varsigma', 'speed_limit', 'accel_limit', 'connected_level', 'arrive_tol', 'mode2_exit_on_gradient', 'wait_check_steps')
     def __init__(self, **kwargs) -> None:
         """
         Defaults, then the given fields (keywords)
@@ -615,12 +502,28 @@ class ControllerConfig:
     def Pbar(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def accel_limit(self) -> float:
+        """
+        the speed rises by at most this per second (m/s^2), 0: none
+        """
+    @accel_limit.setter
+    def accel_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def arrive_tol(self) -> float:
         """
         mode-2 arrival distance (m) > 0
         """
     @arrive_tol.setter
     def arrive_tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def connected_level(self) -> float:
+        """
+        predicted connected region lambda_bar >= this, in (0, 1]
+        """
+    @connected_level.setter
+    def connected_level(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def eps1(self) -> float:
@@ -665,7 +568,7 @@ class ControllerConfig:
     @property
     def speed_limit(self) -> float:
         """
-        mode-2 speed limit (m/s), <= 0: none
+        speed limit in every mode (m/s), <= 0: none
         """
     @speed_limit.setter
     def speed_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
@@ -784,7 +687,7 @@ class MissionConfig:
     """
     Every parameter of a mission kernel (m, s, dB) by section; MissionConfig(**fields) also takes the sections' flat names (kappa1, link_radius, psi_alpha, ...), as do its attributes
     """
-    fields: typing.ClassVar[tuple] = ('n_robots', 'seed', 'run', 'sensing', 'controller', 'links', 'learning')
+    fields: typing.ClassVar[tuple] = ('n_robots', 'seed', 'run', 'sensing', 'controller', 'links', 'learning', 'blocked', 'footprint')
     controller: ControllerConfig
     learning: LearningConfig
     links: LinkConfig
@@ -808,6 +711,22 @@ class MissionConfig:
         """
         Raise ValueError naming the first bad field
         """
+    @property
+    def blocked(self) -> typing.Any:
+        """
+        cells no robot may enter, (nx, ny) bool, or None (no obstacles)
+        """
+    @blocked.setter
+    def blocked(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def footprint(self) -> float:
+        """
+        footprint radius (m) the blocked mask was inflated by, >= 0
+        """
+    @footprint.setter
+    def footprint(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
     @property
     def n_robots(self) -> int:
         """
@@ -855,6 +774,10 @@ class Mission:
         """
         Run steps until one raises events (returned as [(robot, kind)], kind one of EVENT_KINDS: 'stalled', 'arrived', 'gradient', 'wait_check', 'samples', 'end'; robot -1 for 'end') or max_steps ran ([])
         """
+    def blocked(self, i: typing.SupportsInt | typing.SupportsIndex, j: typing.SupportsInt | typing.SupportsIndex) -> bool:
+        """
+        Whether cell (i, j) is blocked (False without obstacles)
+        """
     def control(self, k: typing.SupportsInt | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]:
         """
         f of Eq. (9) at robot k's position, (2,)
@@ -867,7 +790,19 @@ class Mission:
         ...
     def destinations(self, robots: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], exclude: typing.Any = None, min_distance: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"], typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, 1]"]]:
         """
-        (targets (n, 2), found (n,)): Eq. (12) for each listed robot; exclude: None or one (nx, ny) bool mask (or None) per listed robot of cells it may not go to; cells nearer than min_distance (m) to the robot are not candidates either. found is False (and the target the robot's position) when no cell with P_l > Pbar is left
+        (targets (n, 2), found (n,)): Eq. (12) for each listed robot; exclude: None or one (nx, ny) bool mask (or None) per listed robot of cells it may not go to; cells nearer than min_distance (m) to the robot are not candidates either. found is False (and the target the robot's position) when no cell with P_l > Pbar is left. With obstacles psi(d) takes the shortest free path length; with run.stop_when_done a robot whose predicted connected region is explored is done: found False and the target where it should hold (see done())
+        """
+    def done(self) -> numpy.typing.NDArray[numpy.bool]:
+        """
+        (N,) bool: robots done (stop_when_done: their predicted connected region explored)
+        """
+    def done_time(self) -> list[float]:
+        """
+        (N,) the time each robot became done (NaN: not done)
+        """
+    def ended_early(self) -> bool:
+        """
+        Whether the mission ended before n_steps (stop_when_done)
         """
     def history(self) -> dict:
         """
@@ -875,11 +810,7 @@ class Mission:
         """
     def lambda_at(self, points: typing.Any, robot: typing.SupportsInt | typing.SupportsIndex = 0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
-        (lam (n,), grad (n, 2)): the lambda_bar and gradient robot `robot`'s controller reads at the points (interpolated from its map, or exact from its channel model)
-        """
-    def lambda_eval(self, k: typing.SupportsInt | typing.SupportsIndex) -> str:
-        """
-        How robot k's controller evaluates lambda_bar now: 'exact' (a channel model at its position) or 'interpolated' (the map of set_connectivity)
+        (lam (n,), grad (n, 2)): the lambda_bar and gradient robot `robot` plans on, interpolated at the points
         """
     def modes(self) -> numpy.typing.NDArray[numpy.int64]:
         ...
@@ -891,11 +822,7 @@ class Mission:
         """
     def set_connectivity(self, lambda_bar: typing.Any, grad_x: typing.Any, grad_y: typing.Any, robot: typing.SupportsInt | typing.SupportsIndex | None = None) -> None:
         """
-        The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every robot (robot=None) or for one robot's own model: the destination search (Eq. 12) reads it, and the controller (Eq. 9) interpolates it at the robot's position (this call undoes set_connectivity_model for those robots)
-        """
-    def set_connectivity_model(self, model: typing.Any, threshold: typing.SupportsFloat | typing.SupportsIndex, robot: typing.SupportsInt | typing.SupportsIndex | None = None) -> None:
-        """
-        The controller (Eq. 9) of every robot (robot=None) or of one robot evaluates lambda_bar and its gradient with this channel model (a fitted ChannelModel, or a _core.Kriging / LocalKriging) at the robot's exact position, for the SNR threshold (dB), from now on; the destination search (Eq. 12) keeps the map of set_connectivity, and set_connectivity makes that map the controller's source again
+        The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every robot (robot=None) or for one robot's own model
         """
     def set_field(self, s: typing.Any) -> None:
         """
@@ -929,15 +856,96 @@ class Mission:
     @property
     def grid(self) -> Grid:
         ...
-def covariate_names() -> list[str]:
+class EdgeMethod:
     """
-    Every trend covariate ObstacleCovariates knows
+    How the edges of a profile combine into one loss
+    
+    Members:
+    
+      single
+    
+      deygout
+    """
+    __members__: typing.ClassVar[dict[str, EdgeMethod]]
+    deygout: typing.ClassVar[EdgeMethod]
+    single: typing.ClassVar[EdgeMethod]
+    @typing.overload
+    def __eq__(self, other: EdgeMethod) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: EdgeMethod) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class Obstacles:
+    """
+    Obstacle tops on the grid and the paths over them
+    """
+    def __init__(self, grid: Grid, heights: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], antenna_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def check_base(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def geometry_at(self, points: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
+        """
+        (los, obstructed_length, crossings, diffraction_db) at each row of points
+        """
+    def geometry_map(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
+        """
+        (los, obstructed_length, crossings, diffraction_db) per cell, flat index i * ny + j
+        """
+    def profile(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
+        """
+        Diffraction profile of one path: rows (s, top height), metres
+        """
+    def profile_height(self, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        """
+        Bilinear interpolation of the cell-centre tops at (x, y)
+        """
+    @property
+    def antenna_height(self) -> float:
+        ...
+    @property
+    def heights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+def blocked_cells(grid: Grid, heights: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], robot_height: typing.SupportsFloat | typing.SupportsIndex, radius: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, n]"]:
+    """
+    (nx, ny) bool: cells with a top above robot_height, inflated by radius (m)
+    """
+def distance_field(grid: Grid, blocked: typing.Any, i: typing.SupportsInt | typing.SupportsIndex, j: typing.SupportsInt | typing.SupportsIndex, offset: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], numpy.typing.NDArray[numpy.int64]]:
+    """
+    (distance (nx, ny) m, +inf where unreachable; next (nx, ny) int64 flat index of the cell one edge nearer the source, -1 at the source and where unreachable): 8-connected Dijkstra from free cell (i, j), no corner cutting
     """
 def find_destination(grid: typing.Any, info: typing.Any, Pbar: typing.SupportsFloat | typing.SupportsIndex, lambda_bar: typing.Any, varsigma: typing.SupportsFloat | typing.SupportsIndex, xi: typing.Any, exclude: typing.Any = None, min_distance: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"], bool]:
     """
     (q (2,), found): Eq. (12) from a local assessment's information map info = 1/P_l, as Mission.destinations searches it for one robot
     """
-def fit_mle(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: MleOptions = ..., covariates: TrendCovariates | None = None) -> FitResult:
+def fit_mle(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: MleOptions = ...) -> FitResult:
     """
     Maximum-likelihood channel fit (Eq. 4's parameters, trend by GLS)
     """
@@ -945,9 +953,13 @@ def fit_mle_sparse(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m,
     """
     Maximum tapered-likelihood channel fit
     """
-def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: WlsOptions = ..., covariates: TrendCovariates | None = None) -> FitResult:
+def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: WlsOptions = ...) -> FitResult:
     """
     The authors' weighted least-squares channel fit
+    """
+def inflate_obstacles(grid: Grid, obstacle: typing.Any, radius: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, n]"]:
+    """
+    (nx, ny) bool: cells whose centre is nearer than radius (m) to an obstacle cell's square
     """
 def knife_edge_loss_db(nu: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Any:
     """
@@ -956,6 +968,14 @@ def knife_edge_loss_db(nu: typing.Annotated[numpy.typing.ArrayLike, numpy.float6
 def profile_diffraction_db(s: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], heights: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], z_tx: typing.SupportsFloat | typing.SupportsIndex, z_rx: typing.SupportsFloat | typing.SupportsIndex, distance: typing.SupportsFloat | typing.SupportsIndex, wavelength: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> float:
     """
     Diffraction loss (dB) over a profile of tops (s, height) between two antennas
+    """
+def segment_free(grid: Grid, blocked: typing.Any, a: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"], b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]) -> bool:
+    """
+    Whether the segment a -> b crosses only free cells
+    """
+def shortest_path(grid: Grid, blocked: typing.Any, si: typing.SupportsInt | typing.SupportsIndex, sj: typing.SupportsInt | typing.SupportsIndex, gi: typing.SupportsInt | typing.SupportsIndex, gj: typing.SupportsInt | typing.SupportsIndex) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"], float]:
+    """
+    (points (m, 2) cell centres source .. goal, length m): a shortest free path; (0, 2) and inf when the goal is unreachable
     """
 def suggest_taper_range(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], n_neighbours: typing.SupportsInt | typing.SupportsIndex) -> float:
     """

@@ -13,12 +13,12 @@ A :class:`Scenario` is a frozen tree of dataclasses, one per TOML section::
     [sensing]    alpha, dmax, P0
     [controller] kappa1, kappa2, rho, eps1, Pbar, varsigma, speed_limit, arrive_tol,
                  switching, wait_distance, wait_check, stall_window, stall_distance,
-                 max_wait, lambda_eval
+                 max_wait, lambda_eval, accel_limit
     [robots]     start, footprint
     [field]      kind, seed, n_bumps, amplitude, width_min, width_max, mean, variance,
                  length, path
     [links]      kind, radius, K, n, sigma, threshold
-    [run]        T, dt, record_every
+    [run]        T, dt, record_every, stop_when_done
 
 The field docstrings below (``_param(..., doc=..., unit=...)``) are the reference for
 each key; :meth:`Scenario.parameters` lists them and :func:`docs_table` renders them
@@ -141,6 +141,7 @@ def _param(
     le: float | None = None,
     choices: tuple[str, ...] | None = None,
     hidden: bool = False,
+    toml_doc: str | None = None,
 ) -> Any:
     """A scenario parameter: default, one-line doc, unit and the allowed values.
 
@@ -148,7 +149,8 @@ def _param(
     floats), ``xy_list`` (a non-empty list of pairs), ``float_or`` (a number or one of
     ``choices``) or ``shapes`` (a list of obstacle tables); the bounds apply to numbers
     and to each coordinate of pairs. A ``hidden`` key is written by
-    :meth:`Scenario.to_toml` only when it differs from its default.
+    :meth:`Scenario.to_toml` only when it differs from its default; ``toml_doc`` (if given) is the comment it writes
+    in place of ``doc``: both keep the scenario texts of recorded runs unchanged.
     """
     meta = {
         "hidden": hidden,
@@ -160,6 +162,7 @@ def _param(
         "lt": lt,
         "le": le,
         "choices": choices,
+        "toml_doc": toml_doc,
     }
     return _field(default=default, metadata=meta)
 
@@ -553,7 +556,20 @@ class ControllerSection(_Section):
         0.05, "distance weight psi(d) = exp(-varsigma d) of Eq. (12)", "1/m", gt=0
     )
     speed_limit: float = _param(
-        0.0, "mode-2 speed limit; 0 = none (the paper's Eq. 13)", "m/s", ge=0
+        0.0,
+        "speed limit in every mode (mode 1's step and mode 2's Eq. 13); 0 = none (the "
+        "paper scenario: Eq. 13 literal, up to kappa2 |q* - xi|)",
+        "m/s",
+        ge=0,
+        toml_doc="mode-2 speed limit; 0 = none (the paper's Eq. 13)",
+    )
+    accel_limit: float = _param(
+        0.0,
+        "acceleration limit: a robot's speed rises by at most this much per second, in every "
+        "mode (braking and turning unlimited); 0 = none",
+        "m/s^2",
+        ge=0,
+        hidden=True,
     )
     arrive_tol: float = _param(0.25, "mode 2 ends when the robot is this close to q*", "m", gt=0)
     switching: str = _param(
@@ -686,6 +702,16 @@ class RunSection(_Section):
         0.1, "time step; the filter is exact for any dt, robots are held during a step", "s", gt=0
     )
     record_every: int = _param(1, "record the history every this many steps", kind="int", ge=1)
+    stop_when_done: bool = _param(
+        True,
+        "end the mission once every robot is done: its predicted connected region (lambda-bar "
+        ">= 0.5) has no reachable unexplored cell left (P_l > Pbar); a done robot returns to "
+        "where its packets last got through and stops (the run records when: done_time, "
+        "end_time, ended_early); false: always run to T. The paper scenario's robots are "
+        "not done before T = 600 s, so its run is the same either way",
+        kind="bool",
+        hidden=True,
+    )
 
 
 _SECTIONS: tuple[tuple[str, type[_Section]], ...] = (
@@ -1087,7 +1113,7 @@ class Scenario:
             line = f"{key} = {toml_value(value)}"
             if comments:
                 unit = f"[{meta['unit']}] " if meta["unit"] else ""
-                line = f"{line:<40} # {unit}{meta['doc']}"
+                line = f"{line:<40} # {unit}{meta.get('toml_doc') or meta['doc']}"
             lines.append(line)
 
         if comments:

@@ -12,7 +12,13 @@ decisions ``(robot, mode, target)``. The modes:
 Events (``(robot, kind)`` pairs): ``"stalled"`` (mode 1 with ||f|| < eps1),
 ``"arrived"`` (mode 2 within ``arrive_tol`` of q*), ``"gradient"`` (mode 2 with
 ||f|| >= eps1, only under the paper's rule), ``"wait_check"`` (a mode-3 robot, every
-``controller.wait_check`` seconds) and ``"end"`` (t = T).
+``controller.wait_check`` seconds) and ``"end"`` (t = T; with ``run.stop_when_done``
+earlier, once every robot is done and stopped).
+
+With ``run.stop_when_done`` the kernel's destination search (``Mission.destinations``)
+reports a robot whose predicted connected region is explored as done (``found`` False,
+the target where it should hold): :class:`CommunicationAware` then drives it there in mode
+2 and stops it (mode 0) - no trips to the disconnected rest of the workspace.
 
 Write your own planner by subclassing :class:`Strategy` (or any object with the same
 ``setup`` / ``on_events`` methods) and pass it to :func:`commfield.run`, or register a
@@ -294,6 +300,8 @@ class CommunicationAware(Strategy):
         self._waits: dict[int, _Wait] = {}
         self._anchor: dict[int, tuple[float, float]] = {}
         self._excluded: dict[int, NDArray[np.bool_]] = {}
+        # Done robots on their way to a connected cell: robot -> (hold target, approaches).
+        self._holding: dict[int, tuple[tuple[float, float], int]] = {}
         self.no_signal_spots: dict[int, list[tuple[float, float]]] = {}
         self._x = ctx.grid.x()
         self._y = ctx.grid.y()
@@ -306,6 +314,10 @@ class CommunicationAware(Strategy):
         connected = ctx.connected_now() if arrived else None
         for k, kind in events:
             if k < 0:
+                continue
+            if k in self._holding:  # done (run.stop_when_done): stop in the connected cell
+                if kind == "arrived":
+                    out[k] = self._hold(k, connected is not None and bool(connected[k]))
                 continue
             if kind == "gradient" or (kind == "arrived" and connected is not None and connected[k]):
                 out[k] = Decision(k, Mode.GRADIENT)
@@ -368,7 +380,14 @@ class CommunicationAware(Strategy):
         for r, (k, kind) in enumerate(plan):
             self._anchor.pop(k, None)
             if not found[r]:
-                out[k] = Decision(k, Mode.STOPPED)
+                # Nothing left to explore (with run.stop_when_done: nothing in the predicted
+                # connected region): stop, or first go back to where packets got through.
+                hold = (float(targets[r, 0]), float(targets[r, 1]))
+                if hold != (float(pos[k, 0]), float(pos[k, 1])):
+                    out[k] = Decision(k, Mode.GOTO, hold)
+                    self._holding[k] = (hold, 0)
+                else:
+                    out[k] = Decision(k, Mode.STOPPED)
                 self._waits.pop(k, None)
                 continue
             q = (float(targets[r, 0]), float(targets[r, 1]))
@@ -390,6 +409,16 @@ class CommunicationAware(Strategy):
                     self._waits.pop(k, None)
                 # else: keep waiting, no decision.
         return out
+
+    def _hold(self, k: int, connected: bool) -> Decision:
+        """A done robot arrived near its hold target: stop there once its packets get
+        through; else keep approaching (Eq. 13 brings it into the target's cell within a
+        few steps), at most 100 times."""
+        hold, n = self._holding[k]
+        if connected or n >= 100:
+            return Decision(k, Mode.STOPPED)
+        self._holding[k] = (hold, n + 1)
+        return Decision(k, Mode.GOTO, hold)
 
     # -- no-signal spots ------------------------------------------------------------------
     def _mark_no_signal(self, k: int, ctx: Context) -> None:
