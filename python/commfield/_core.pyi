@@ -7,7 +7,7 @@ import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['Base', 'ChannelParams', 'ControllerConfig', 'CovarianceBounds', 'EVENT_KINDS', 'EdgeMethod', 'FitReport', 'FitResult', 'Grid', 'Kriging', 'LearningConfig', 'Likelihood', 'LinkConfig', 'LocalKriging', 'Mission', 'MissionConfig', 'MleOptions', 'Mode', 'Obstacles', 'RunConfig', 'SensingConfig', 'SparseFitResult', 'SparseLikelihood', 'SparseMleOptions', 'WlsOptions', 'blocked_cells', 'distance_field', 'find_destination', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'inflate_obstacles', 'knife_edge_loss_db', 'profile_diffraction_db', 'segment_free', 'shortest_path', 'suggest_taper_range', 'wendland_taper']
+__all__: list[str] = ['Base', 'ChannelParams', 'ControllerConfig', 'CovarianceBounds', 'EVENT_KINDS', 'EdgeMethod', 'FitReport', 'FitResult', 'Grid', 'Kriging', 'LearningConfig', 'Likelihood', 'LinkConfig', 'LocalKriging', 'Mission', 'MissionConfig', 'MleOptions', 'Mode', 'ObstacleCovariates', 'Obstacles', 'RunConfig', 'SensingConfig', 'SparseFitResult', 'SparseLikelihood', 'SparseMleOptions', 'TrendCovariates', 'WlsOptions', 'blocked_cells', 'covariate_names', 'distance_field', 'find_destination', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'inflate_obstacles', 'knife_edge_loss_db', 'profile_diffraction_db', 'segment_free', 'shortest_path', 'suggest_taper_range', 'wendland_taper']
 class Grid:
     """
     Axis-aligned rectangle of square cells
@@ -41,7 +41,7 @@ class ChannelParams:
     """
     Channel parameters (dB, dB^2, m)
     """
-    def __init__(self, K_PL: typing.SupportsFloat | typing.SupportsIndex, n_PL: typing.SupportsFloat | typing.SupportsIndex, zeta2: typing.SupportsFloat | typing.SupportsIndex, beta: typing.SupportsFloat | typing.SupportsIndex, omega2: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def __init__(self, K_PL: typing.SupportsFloat | typing.SupportsIndex, n_PL: typing.SupportsFloat | typing.SupportsIndex, zeta2: typing.SupportsFloat | typing.SupportsIndex, beta: typing.SupportsFloat | typing.SupportsIndex, omega2: typing.SupportsFloat | typing.SupportsIndex, trend_extra: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> None:
         ...
     @property
     def K_PL(self) -> float:
@@ -55,6 +55,11 @@ class ChannelParams:
     @property
     def omega2(self) -> float:
         ...
+    @property
+    def trend_extra(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        coefficients of the extra trend covariates (empty: the paper's trend)
+        """
     @property
     def zeta2(self) -> float:
         ...
@@ -73,11 +78,113 @@ class Base:
     @property
     def y(self) -> float:
         ...
+class EdgeMethod:
+    """
+    How the edges of a profile combine into one loss
+    
+    Members:
+    
+      single
+    
+      deygout
+    """
+    __members__: typing.ClassVar[dict[str, EdgeMethod]]
+    deygout: typing.ClassVar[EdgeMethod]
+    single: typing.ClassVar[EdgeMethod]
+    @typing.overload
+    def __eq__(self, other: EdgeMethod) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: EdgeMethod) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class Obstacles:
+    """
+    Obstacle tops on the grid and the paths over them
+    """
+    def __init__(self, grid: Grid, heights: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], antenna_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def check_base(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def geometry_at(self, points: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
+        """
+        (los, obstructed_length, crossings, diffraction_db) at each row of points
+        """
+    def geometry_map(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
+        """
+        (los, obstructed_length, crossings, diffraction_db) per cell, flat index i * ny + j
+        """
+    def profile(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
+        """
+        Diffraction profile of one path: rows (s, top height), metres
+        """
+    def profile_height(self, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        """
+        Bilinear interpolation of the cell-centre tops at (x, y)
+        """
+    @property
+    def antenna_height(self) -> float:
+        ...
+    @property
+    def heights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        ...
+class TrendCovariates:
+    """
+    Extra columns g_1(q) .. g_k(q) of the trend G(q) theta
+    """
+    def gradients(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]]:
+        """
+        (d/dx, d/dy), each (n, k), per metre
+        """
+    def values(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (n, k): each covariate at each row of Q
+        """
+    @property
+    def names(self) -> list[str]:
+        ...
+    @property
+    def size(self) -> int:
+        ...
+class ObstacleCovariates(TrendCovariates):
+    """
+    Trend covariates from the path geometry over obstacles
+    """
+    fd_step_cells: typing.ClassVar[float] = 0.0001
+    def __init__(self, obstacles: Obstacles, base: Base, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod, kinds: collections.abc.Sequence[str]) -> None:
+        ...
 class Kriging:
     """
     Eq. (4) prediction conditioned on SNR samples
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, covariates: TrendCovariates | None = None) -> None:
         ...
     def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
@@ -98,7 +205,7 @@ class LocalKriging:
     """
     Eq. (4) prediction from the k nearest samples of each query
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, k: typing.SupportsInt | typing.SupportsIndex) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, k: typing.SupportsInt | typing.SupportsIndex, covariates: TrendCovariates | None = None) -> None:
         ...
     def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
@@ -125,15 +232,29 @@ class Likelihood:
     """
     Gaussian log-likelihood of SNR samples
     """
-    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base) -> None:
+    def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, covariates: TrendCovariates | None = None) -> None:
         ...
-    def full(self, params: ChannelParams) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]]:
+    def full(self, params: ChannelParams) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
         """
-        (loglik, grad in K_PL, n_PL, zeta2, beta, omega2)
+        (loglik, grad in K_PL, n_PL, c..., zeta2, beta, omega2)
         """
-    def profiled(self, theta: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[2, 1]"]]:
+    def observed_information(self, params: ChannelParams) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         """
-        (loglik, grad, trend) at theta = log(zeta2, beta, omega2)
+        minus the Hessian of full in (K_PL, n_PL, c..., zeta2, beta, omega2)
+        """
+    def profiled(self, theta: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
+        """
+        (loglik, grad, trend (K_PL, n_PL, c...)) at theta = log(zeta2, beta, omega2)
+        """
+    @property
+    def gamma(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        the trend's columns at the samples
+        """
+    @property
+    def trend_size(self) -> int:
+        """
+        2 + k
         """
 class SparseLikelihood:
     """
@@ -338,9 +459,9 @@ class FitReport:
     def n_evaluations(self) -> int:
         ...
     @property
-    def stderr(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[5, 1]"]:
+    def stderr(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
-        standard errors of (K_PL, n_PL, zeta2, beta, omega2); NaN: not available
+        standard errors of (K_PL, n_PL, c..., zeta2, beta, omega2); NaN: not available
         """
 class FitResult:
     """
@@ -810,7 +931,11 @@ class Mission:
         """
     def lambda_at(self, points: typing.Any, robot: typing.SupportsInt | typing.SupportsIndex = 0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
-        (lam (n,), grad (n, 2)): the lambda_bar and gradient robot `robot` plans on, interpolated at the points
+        (lam (n,), grad (n, 2)): the lambda_bar and gradient robot `robot`'s controller reads at the points (interpolated from its map, or exact from its channel model)
+        """
+    def lambda_eval(self, k: typing.SupportsInt | typing.SupportsIndex) -> str:
+        """
+        How robot k's controller evaluates lambda_bar now: 'exact' (a channel model at its position) or 'interpolated' (the map of set_connectivity)
         """
     def modes(self) -> numpy.typing.NDArray[numpy.int64]:
         ...
@@ -822,7 +947,11 @@ class Mission:
         """
     def set_connectivity(self, lambda_bar: typing.Any, grad_x: typing.Any, grad_y: typing.Any, robot: typing.SupportsInt | typing.SupportsIndex | None = None) -> None:
         """
-        The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every robot (robot=None) or for one robot's own model
+        The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every robot (robot=None) or for one robot's own model: the destination search (Eq. 12) reads it, and the controller (Eq. 9) interpolates it at the robot's position (this call undoes set_connectivity_model for those robots)
+        """
+    def set_connectivity_model(self, model: typing.Any, threshold: typing.SupportsFloat | typing.SupportsIndex, robot: typing.SupportsInt | typing.SupportsIndex | None = None) -> None:
+        """
+        The controller (Eq. 9) of every robot (robot=None) or of one robot evaluates lambda_bar and its gradient with this channel model (a fitted ChannelModel, or a _core.Kriging / LocalKriging) at the robot's exact position, for the SNR threshold (dB), from now on; the destination search (Eq. 12) keeps the map of set_connectivity, and set_connectivity makes that map the controller's source again
         """
     def set_field(self, s: typing.Any) -> None:
         """
@@ -856,86 +985,13 @@ class Mission:
     @property
     def grid(self) -> Grid:
         ...
-class EdgeMethod:
-    """
-    How the edges of a profile combine into one loss
-    
-    Members:
-    
-      single
-    
-      deygout
-    """
-    __members__: typing.ClassVar[dict[str, EdgeMethod]]
-    deygout: typing.ClassVar[EdgeMethod]
-    single: typing.ClassVar[EdgeMethod]
-    @typing.overload
-    def __eq__(self, other: EdgeMethod) -> bool:
-        ...
-    @typing.overload
-    def __eq__(self, other: typing.Any) -> bool:
-        ...
-    def __getstate__(self) -> int:
-        ...
-    def __hash__(self) -> int:
-        ...
-    def __index__(self) -> int:
-        ...
-    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __int__(self) -> int:
-        ...
-    @typing.overload
-    def __ne__(self, other: EdgeMethod) -> bool:
-        ...
-    @typing.overload
-    def __ne__(self, other: typing.Any) -> bool:
-        ...
-    def __repr__(self) -> str:
-        ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __str__(self) -> str:
-        ...
-    @property
-    def name(self) -> str:
-        ...
-    @property
-    def value(self) -> int:
-        ...
-class Obstacles:
-    """
-    Obstacle tops on the grid and the paths over them
-    """
-    def __init__(self, grid: Grid, heights: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], antenna_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    def check_base(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    def geometry_at(self, points: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
-        """
-        (los, obstructed_length, crossings, diffraction_db) at each row of points
-        """
-    def geometry_map(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod) -> tuple:
-        """
-        (los, obstructed_length, crossings, diffraction_db) per cell, flat index i * ny + j
-        """
-    def profile(self, base_x: typing.SupportsFloat | typing.SupportsIndex, base_y: typing.SupportsFloat | typing.SupportsIndex, base_height: typing.SupportsFloat | typing.SupportsIndex, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
-        """
-        Diffraction profile of one path: rows (s, top height), metres
-        """
-    def profile_height(self, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> float:
-        """
-        Bilinear interpolation of the cell-centre tops at (x, y)
-        """
-    @property
-    def antenna_height(self) -> float:
-        ...
-    @property
-    def heights(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
-        ...
 def blocked_cells(grid: Grid, heights: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], robot_height: typing.SupportsFloat | typing.SupportsIndex, radius: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, n]"]:
     """
     (nx, ny) bool: cells with a top above robot_height, inflated by radius (m)
+    """
+def covariate_names() -> list[str]:
+    """
+    Every trend covariate ObstacleCovariates knows
     """
 def distance_field(grid: Grid, blocked: typing.Any, i: typing.SupportsInt | typing.SupportsIndex, j: typing.SupportsInt | typing.SupportsIndex, offset: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], numpy.typing.NDArray[numpy.int64]]:
     """
@@ -945,7 +1001,7 @@ def find_destination(grid: typing.Any, info: typing.Any, Pbar: typing.SupportsFl
     """
     (q (2,), found): Eq. (12) from a local assessment's information map info = 1/P_l, as Mission.destinations searches it for one robot
     """
-def fit_mle(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: MleOptions = ...) -> FitResult:
+def fit_mle(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: MleOptions = ..., covariates: TrendCovariates | None = None) -> FitResult:
     """
     Maximum-likelihood channel fit (Eq. 4's parameters, trend by GLS)
     """
@@ -953,7 +1009,7 @@ def fit_mle_sparse(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m,
     """
     Maximum tapered-likelihood channel fit
     """
-def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: WlsOptions = ...) -> FitResult:
+def fit_wls(X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, options: WlsOptions = ..., covariates: TrendCovariates | None = None) -> FitResult:
     """
     The authors' weighted least-squares channel fit
     """
