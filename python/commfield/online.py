@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from .channel import ChannelParams
 from .model import PARAM_NAMES, ChannelModel
+from .world import model_options
 
 if TYPE_CHECKING:
     from .strategies import Context, Decision, Strategy
@@ -113,6 +114,8 @@ class OnlineLearner:
         self.refit = bool(ln.online_refit) and ln.method != "truth"
         self.k = int(ln.online_neighbors)
         self.threshold = float(sc.channel.threshold)
+        # The robots learn the same kind of model as the world's (obstacle-aware or not).
+        self._aware = model_options(sc, world.obstacles)
         grid = world.grid
         self._centres = grid.centers().reshape(-1, 2)
         self._ny = grid.shape[1]
@@ -239,11 +242,12 @@ class OnlineLearner:
                 solver="local",
                 n_starts=1,
                 start=warm,
+                **self._aware,
             )
             params, rep = fitter.fit_parameters(X, y, "local")
             binding = ",".join(rep.bounds_binding)
         model = ChannelModel.from_params(
-            params, X, y, ch.base, ch.base_height, solver="local", k_neighbors=self.k
+            params, X, y, ch.base, ch.base_height, solver="local", k_neighbors=self.k, **self._aware
         )
         Q = self._centres
         if prev is None or prev.params != params:

@@ -483,6 +483,14 @@ class LearningSection(_Section):
         ge=0,
         hidden=True,
     )
+    obstacle_aware: bool = _param(
+        True,
+        "with obstacles: learn the obstacle-aware channel (the trend of commfield.ChannelModel "
+        "with obstacles: an NLOS intercept, the ITU-R P.526 diffraction loss and the obstructed "
+        "length besides the path loss); false: the paper's model, blind to the buildings",
+        kind="bool",
+        hidden=True,
+    )
     channel_learning: str = _param(
         "initial",
         "'initial': learn once from the samples before the mission (the paper); 'online': "
@@ -997,8 +1005,10 @@ class Scenario:
 
         The map is the true channel (Sionna RT's Munich, 200 m x 200 m at 1 m cells, base
         10 m up in a street at (-50, 10)), its buildings are the obstacles, 200 learning
-        samples come from the free cells; robot 1 starts in the base's street, robot 2 in
-        a shadowed street south-east of it, outside the connected region.
+        samples come from the free cells and learn the obstacle-aware channel; robot 1 starts
+        in the base's street, robot 2 in a shadowed street south-east of it, outside the
+        connected region. The robots (0.3 m footprint radius, 2 m/s) move around the
+        buildings, and their controllers evaluate Eq. (9) at their exact positions.
         """
         return cls.from_dict(
             {
@@ -1006,7 +1016,8 @@ class Scenario:
                 "channel": {"kind": "map", "map": "commfield:city.nc"},
                 "obstacles": {"kind": "map"},
                 "learning": {"n_samples": 200},
-                "robots": {"start": [[-45.5, 10.5], [-27.5, -37.5]]},
+                "robots": {"start": [[-45.5, 10.5], [-27.5, -37.5]], "footprint": 0.3},
+                "controller": {"speed_limit": 2.0, "lambda_eval": "exact"},
                 "run": {"T": 300.0},
             }
         )

@@ -30,7 +30,14 @@ from .record import LoopStats, Run, load_run, make_dataset
 from .registry import get_strategy
 from .scenario import Scenario
 from .strategies import Context, Decision, Mode, Strategy
-from .world import World, build_world, check_world, mission_config, world_key
+from .world import (
+    World,
+    build_world,
+    check_world,
+    mission_config,
+    set_motion_obstacles,
+    world_key,
+)
 from .world import compiled_kernel as _kernel  # the hook bench/bench_mission.py swaps
 
 __all__ = [
@@ -226,6 +233,12 @@ def _build_mission(sc: Scenario, world: World, strategy: Strategy) -> Any:
     """The kernel, configured by the scenario and the strategy, on the world's maps."""
     factory, mission_cls = _kernel()
     config = mission_config(sc, factory())
+    if world.obstacles is not None:
+        # Robots among the buildings: no robot enters a cell with an obstacle (or within its
+        # footprint of one); mode 2 drives shortest free paths (mission.hpp).
+        set_motion_obstacles(
+            config, world.grid, world.obstacles.heights, footprint=sc.robots.footprint
+        )
     if hasattr(strategy, "configure"):
         strategy.configure(config, sc)
     mission = mission_cls(world.grid._core, config)

@@ -34,7 +34,7 @@ from . import _core
 from .channel import ChannelParams, ChannelTruth, simulate_channel
 from .fields import make_field
 from .grid import Grid
-from .model import ChannelModel
+from .model import DEFAULT_COVARIATES, ChannelModel
 from .obstacles import Obstacles
 from .radiomap import MapChannel, read_map, resample_map, resolve_map_path, sample_cells
 from .scenario import Scenario
@@ -101,7 +101,7 @@ def build_world(scenario: Scenario, field: Any = None) -> World:
         frequency = sc.map_header().frequency if ch.kind == "map" else None
         los = obstacles.geometry(ch.base, ch.base_height, frequency or 2.4e9).los
     X, y = _samples(sc, truth, obstacles, np.random.default_rng(seeds["samples"]))
-    model, fit_warnings = _fit(sc, params, X, y)
+    model, fit_warnings = _fit(sc, params, X, y, obstacles)
     lam, grad = model.connectivity_grid(grid, ch.threshold, return_grad=True)
     lam = np.ascontiguousarray(np.clip(lam, 0.0, 1.0))
     spec = sc.field if field is None else field
@@ -209,18 +209,60 @@ def _samples(
 
 
 def _fit(
-    sc: Scenario, params: ChannelParams, X: NDArray[np.float64], y: NDArray[np.float64]
+    sc: Scenario,
+    params: ChannelParams,
+    X: NDArray[np.float64],
+    y: NDArray[np.float64],
+    obstacles: Obstacles | None = None,
 ) -> tuple[ChannelModel, list[str]]:
     """The channel model of ``learning.method`` on the samples, and the fit's warnings."""
     ch = sc.channel
+    aware = model_options(sc, obstacles)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         if sc.learning.method == "truth":
             model = ChannelModel.from_params(params, X, y, ch.base, ch.base_height)
         else:
             method: Any = sc.learning.method
-            model = ChannelModel(ch.base, ch.base_height, method).fit(X, y)
+            model = _fit_learnable(ChannelModel(ch.base, ch.base_height, method, **aware), X, y)
     return model, [f"{w.category.__name__}: {w.message}" for w in caught]
+
+
+def _fit_learnable(model: ChannelModel, X: Any, y: Any) -> ChannelModel:
+    """``model.fit(X, y)``; with obstacles, a trend covariate the samples cannot identify
+    (e.g. ``nlos`` with every sample in line of sight; the fit's ValueError names it) is
+    left out, with a :class:`CovariateWarning` that the run records in ``fit_warnings``;
+    with none left, the model is the paper's (no obstacles)."""
+    names = list(model.covariates or DEFAULT_COVARIATES) if model.obstacles is not None else []
+    while True:
+        try:
+            return model.fit(X, y)
+        except ValueError as err:
+            text = str(err)
+            dropped = next((n for n in names if text.startswith(f"trend covariate {n!r}")), None)
+            if dropped is None:
+                raise
+            names.remove(dropped)
+            warnings.warn(
+                f"covariate {dropped!r} left out of the trend: {text}", CovariateWarning, 2
+            )
+            if names:
+                model.set_params(covariates=tuple(names))
+            else:  # none is learnable: the paper's trend
+                model.set_params(obstacles=None, covariates=None)
+
+
+class CovariateWarning(UserWarning):
+    """A trend covariate was left out of an obstacle-aware fit: the samples cannot learn it."""
+
+
+def model_options(sc: Scenario, obstacles: Obstacles | None) -> dict[str, Any]:
+    """The obstacle-aware keywords of :class:`ChannelModel` for the scenario (``{}`` without
+    obstacles or with ``learning.obstacle_aware = false``)."""
+    if obstacles is None or not sc.learning.obstacle_aware:
+        return {}
+    frequency = sc.map_header().frequency if sc.channel.kind == "map" else None
+    return {"obstacles": obstacles, "frequency": float(frequency or 2.4e9)}
 
 
 _WORLD_KEYS = ("seed", "workspace", "channel", "obstacles", "learning", "field")
