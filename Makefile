@@ -39,9 +39,12 @@ cpp-tests: $(DEPS)
 sanitize: $(DEPS)
 	bash scripts/sanitize.sh
 
+# One table of every work item against its alternative, written to bench/RESULTS.md
+# (bench/bench_all.py; about 15 minutes on 2 cores). `make bench BENCH_ARGS=--quick`: a
+# smoke run, written under out/bench/.
+BENCH_ARGS ?=
 bench: $(INSTALLED) cpp-tests
-	$(CTEST_DIR)/commfield_bench
-	$(PY) bench/bench_channel.py
+	$(PY) bench/bench_all.py $(BENCH_ARGS)
 
 # Everything the README shows, from commfield's own output (scripts/readme_figures.sh says
 # what it runs; `bash scripts/readme_figures.sh --quick` tries it on 3-seed sweeps).

@@ -2,7 +2,9 @@
 //   commfield_bench [--benchmark_filter=Predict]
 // Kriging::predict on a 200 x 200 grid of queries (a 100 m x 100 m workspace at 0.5 m)
 // from M = 50, 500, 2000 samples, Kriging::predict_grad at 1000 points, the Kriging
-// set-up (Cholesky of U) and fit_mle at M = 200 and 2000. Samples are cells of the same
+// set-up (Cholesky of U) and fit_mle at M = 200 and 2000; and the machine's DGEMM rate
+// (an n x n product through Eigen, which hands it to the same OpenBLAS as the core), the
+// yardstick of the kriging rows' GFLOP/s. Samples are cells of the same
 // grid drawn without replacement. For prediction the values are the paper's path loss plus
 // independent Gaussian scatter (its cost does not depend on the values); the fits get
 // samples drawn with the model's covariance.
@@ -81,6 +83,22 @@ Samples make_correlated_samples(Eigen::Index m, std::uint64_t seed) {
   return s;
 }
 
+void BM_Dgemm(benchmark::State& state) {
+  const Eigen::Index n = state.range(0);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  commfield::Matrix a(n, n), b(n, n), c(n, n);
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < n; ++i) a(i, j) = u(rng), b(i, j) = u(rng);
+  for (auto _ : state) {
+    c.noalias() = a * b;  // EIGEN_USE_BLAS: one dgemm
+    benchmark::DoNotOptimize(c.data());
+  }
+  const double nd = static_cast<double>(n);
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * nd * nd * nd * 1e-9,
+                                                 benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void BM_KrigingSetup(benchmark::State& state) {
   const Eigen::Index m = state.range(0);
   const Samples s = make_samples(m, 1);
@@ -147,6 +165,7 @@ void BM_FitMle(benchmark::State& state) {
 
 }  // namespace
 
+BENCHMARK(BM_Dgemm)->Arg(2000)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_KrigingSetup)->Arg(50)->Arg(500)->Arg(2000)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Predict)->Arg(50)->Arg(500)->Arg(2000)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PredictGrad)->Arg(50)->Arg(500)->Arg(2000)->Unit(benchmark::kMillisecond)->UseRealTime();

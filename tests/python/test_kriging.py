@@ -207,3 +207,20 @@ def test_empty_queries(paper_fit):
     assert mean.shape == std.shape == (0,)
     lam, grad = paper_fit.connectivity(Q, TH, return_grad=True)
     assert lam.shape == (0,) and grad.shape == (0, 2)
+
+
+@pytest.mark.parametrize("omega2", [0.0, 0.5])
+def test_matches_sklearn_at_large_m(omega2, ref):
+    """From M = 1024 the variance runs as panels of GEMMs (a partial last panel here:
+    M = 1100 is not a multiple of the panel height), the queries in more than one block:
+    the same answers as scikit-learn to the same tolerance as the triangular product below."""
+    p = cf.ChannelParams(K_PL=60.0, n_PL=2.0, zeta2=20.0, beta=50.0, omega2=omega2)
+    grid = cf.Grid(size=(100.0, 100.0), cell=1.0)
+    truth = cf.simulate_channel(grid, p, base=ref.BASE, base_height=ref.BASE_HEIGHT, seed=3)
+    X, y = truth.sample(n=1100, seed=4)
+    rng = np.random.default_rng(5)
+    Q = rng.uniform(0.0, 100.0, size=(4500, 2))
+    if omega2 > 0:  # at the samples the std is then well above rounding: compare there too
+        Q = np.vstack([Q, X[:50]])
+    model = cf.ChannelModel.from_params(p, X, y, base=ref.BASE, base_height=ref.BASE_HEIGHT)
+    assert_matches_sklearn(model, X, y, Q, ref)
