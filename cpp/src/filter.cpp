@@ -1,6 +1,8 @@
 #include "commfield/filter.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "commfield/validation.hpp"
 
@@ -98,18 +100,148 @@ LocalAssessment::LocalAssessment(const Grid& g, double P0) : grid_(g) {
   info_ = GridMap::Constant(g.nx(), g.ny(), 1.0 / P0);
 }
 
-void LocalAssessment::observe(const Disk& disk, double dt) {
-  const long ny = grid_.ny();
+void add_disk_information(double* info, long ny, const DiskRow* rows, std::size_t n_rows,
+                          const double* psi, double dt) {
   long off = 0;
-  for (const DiskRow& r : disk.rows()) {
-    double* I = info_.data() + r.i * ny;
-    const double* PS = disk.psi() + off - r.j0;
+  for (std::size_t k = 0; k < n_rows; ++k) {
+    const DiskRow& r = rows[k];
+    double* I = info + r.i * ny;
+    const double* PS = psi + off - r.j0;
 #pragma omp simd
     for (int j = r.j0; j < r.j1; ++j) I[j] += PS[j] * dt;
     off += r.j1 - r.j0;
   }
 }
 
+void LocalAssessment::observe(const Disk& disk, double dt) {
+  const auto rows = disk.rows();
+  add_disk_information(info_.data(), grid_.ny(), rows.begin(), rows.size(), disk.psi(), dt);
+}
+
 GridMap LocalAssessment::P() const { return info_.cwiseInverse(); }
+
+// ---------------------------------------------------------------------------------- team
+
+LocalAssessments::LocalAssessments(const Grid& g, double P0, int n_maps, int n_robots, int batch)
+    : grid_(g), n_robots_(n_robots), batch_(batch) {
+  require_positive("P0", P0);
+  require_at_least_one("n_maps", n_maps);
+  require_at_least_one("n_robots", n_robots);
+  require_at_least_one("batch", batch);
+  info_.assign(static_cast<std::size_t>(n_maps), GridMap::Constant(g.nx(), g.ny(), 1.0 / P0));
+  waiting_.resize(static_cast<std::size_t>(n_maps));
+  if (n_maps > 1)
+    ring_.resize(static_cast<std::size_t>(batch) * static_cast<std::size_t>(n_robots));
+}
+
+LocalAssessments::Box LocalAssessments::box_of(const Disk& disk) {
+  Box b;
+  bool first = true;
+  for (const DiskRow& r : disk.rows()) {
+    if (r.j1 <= r.j0) continue;
+    if (first) {
+      b = {r.i, r.i, r.j0, r.j1 - 1};
+      first = false;
+    } else {
+      b.i0 = std::min(b.i0, r.i);
+      b.i1 = std::max(b.i1, r.i);
+      b.j0 = std::min(b.j0, r.j0);
+      b.j1 = std::max(b.j1, r.j1 - 1);
+    }
+  }
+  return b;
+}
+
+void LocalAssessments::observe(int m, const Disk& disk, double dt) {
+  run_all(m);  // anything waiting comes first
+  const auto rows = disk.rows();
+  add_disk_information(info_[static_cast<std::size_t>(m)].data(), grid_.ny(), rows.begin(),
+                       rows.size(), disk.psi(), dt);
+}
+
+void LocalAssessments::begin_step() {
+  if (ring_.empty()) return;
+  if (++step_in_batch_ == batch_) {
+    for (int m = 0; m < size(); ++m) run_all(m);
+    step_in_batch_ = 0;
+  }
+}
+
+void LocalAssessments::post(int j, const Disk& disk) {
+  if (ring_.empty()) throw std::logic_error("LocalAssessments::post: one map takes observe()");
+  if (step_in_batch_ < 0) throw std::logic_error("LocalAssessments::post before begin_step");
+  Stamp& s = ring_[static_cast<std::size_t>(step_in_batch_) * static_cast<std::size_t>(n_robots_) +
+                   static_cast<std::size_t>(j)];
+  const auto rows = disk.rows();
+  s.rows.assign(rows.begin(), rows.end());
+  s.psi.assign(disk.psi(), disk.psi() + disk.n_cells());
+  s.box = box_of(disk);
+}
+
+void LocalAssessments::receive(int m, int j, double dt) {
+  const std::size_t slot =
+      static_cast<std::size_t>(step_in_batch_) * static_cast<std::size_t>(n_robots_) +
+      static_cast<std::size_t>(j);
+  if (ring_[slot].psi.empty()) return;  // an empty disk adds nothing
+  waiting_[static_cast<std::size_t>(m)].push_back({slot, dt});
+}
+
+void LocalAssessments::apply(int m, const Item& item) const {
+  const Stamp& s = ring_[item.slot];
+  add_disk_information(info_[static_cast<std::size_t>(m)].data(), grid_.ny(), s.rows.data(),
+                       s.rows.size(), s.psi.data(), item.dt);
+}
+
+void LocalAssessments::run_all(int m) const {
+  auto& w = waiting_[static_cast<std::size_t>(m)];
+  for (const Item& it : w) apply(m, it);
+  w.clear();
+}
+
+void LocalAssessments::run_reaching(int m, const Box& region) const {
+  auto& w = waiting_[static_cast<std::size_t>(m)];
+  if (w.empty()) return;
+  // Newest to oldest: an update runs if it reaches the region or an update marked after it
+  // (so that every cell takes its additions in order); then the marked ones, oldest first.
+  mark_.assign(w.size(), 0);
+  need_.clear();
+  need_.push_back(region);
+  bool any = false;
+  for (std::size_t k = w.size(); k-- > 0;) {
+    const Box& b = ring_[w[k].slot].box;
+    for (const Box& n : need_)
+      if (b.overlaps(n)) {
+        mark_[k] = 1;
+        any = true;
+        need_.push_back(b);
+        break;
+      }
+  }
+  if (!any) return;
+  std::size_t keep = 0;
+  for (std::size_t k = 0; k < w.size(); ++k) {
+    if (mark_[k])
+      apply(m, w[k]);
+    else
+      w[keep++] = w[k];
+  }
+  w.resize(keep);
+}
+
+const GridMap& LocalAssessments::information(int m) const {
+  run_all(m);
+  return info_[static_cast<std::size_t>(m)];
+}
+
+const GridMap& LocalAssessments::information(int m, const Disk& region) const {
+  run_reaching(m, box_of(region));
+  return info_[static_cast<std::size_t>(m)];
+}
+
+std::size_t LocalAssessments::n_waiting() const {
+  std::size_t n = 0;
+  for (const auto& w : waiting_) n += w.size();
+  return n;
+}
 
 }  // namespace commfield

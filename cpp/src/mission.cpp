@@ -84,6 +84,11 @@ Mission::Mission(const Grid& grid, const MissionConfig& config)
       sensing_(cfg_.sensing.sensing()),
       rng_(cfg_.seed),
       fusion_(grid, cfg_.sensing.P0),
+      // With links "always" every robot receives every delivered observation: the N
+      // assessments are identical, bit for bit, and one map holds them.
+      local_(grid, cfg_.sensing.P0,
+             LinkModel::kind_of(cfg_.links.kind) == LinkModel::Kind::Always ? 1 : cfg_.n_robots,
+             cfg_.n_robots),
       links_(cfg_.links, cfg_.n_robots),
       conn_(static_cast<std::size_t>(cfg_.n_robots), std::make_shared<const ConnectivityMap>(grid)),
       truth_{GridMap::Zero(grid.nx(), grid.ny()), GridMap::Zero(grid.nx(), grid.ny()),
@@ -95,11 +100,6 @@ Mission::Mission(const Grid& grid, const MissionConfig& config)
       delivered_count_(static_cast<std::size_t>(cfg_.n_robots), 0),
       delivered_(static_cast<std::size_t>(cfg_.n_robots), 0),
       probe_(grid, sensing_) {
-  // With links "always" every robot receives every delivered observation: the N assessments
-  // are identical, bit for bit, and one map holds them.
-  const int n_local = links_.kind() == LinkModel::Kind::Always ? 1 : cfg_.n_robots;
-  local_.reserve(static_cast<std::size_t>(n_local));
-  for (int k = 0; k < n_local; ++k) local_.emplace_back(grid, cfg_.sensing.P0);
   for (int k = 0; k < cfg_.n_robots; ++k) disks_.emplace_back(grid, sensing_);
   events_.reserve(static_cast<std::size_t>(3 * cfg_.n_robots + 1));
   hist_.n_robots = cfg_.n_robots;
@@ -205,7 +205,7 @@ Eigen::VectorXi Mission::modes() const {
 
 GridMap Mission::P_local(int k) const {
   check_robot(k, "P_local");
-  return local(k).P();
+  return local_.P(local_.map_of(k));
 }
 
 Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1> Mission::delivered_counts() const {
@@ -216,7 +216,8 @@ Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1> Mission::delivered_counts() const
 // ---------------------------------------------------------------------------------- controller
 
 ControlTerms Mission::terms_at(int k, const Disk& disk) const {
-  return commfield::controller_terms(grid_, disk, local(k).information(),
+  // The controller reads P_k on the disk's cells only: the updates that reach them run.
+  return commfield::controller_terms(grid_, disk, local_.information(local_.map_of(k), disk),
                                      cfg_.controller.Pbar);
 }
 
@@ -269,7 +270,7 @@ Mission::Destinations Mission::destinations(const std::vector<int>& robots,
     limits.min_distance = min_distance;
     if (!exclude.empty() && exclude[rr].size() > 0) limits.exclude = &exclude[rr];
     const Destination d =
-        find_destination(grid_, local(k).information(), cfg_.controller.Pbar,
+        find_destination(grid_, local_information(k), cfg_.controller.Pbar,
                          conn(k).lambda_bar(), cfg_.controller.varsigma, pos_.row(k).transpose(), limits);
     out.targets.row(r) = d.q.transpose();
     out.found(r) = d.found;
@@ -344,13 +345,19 @@ void Mission::observe() {
     fusion_.observe(disks_[kk], dt, truth_.field, rng_);
     ++delivered_count_[kk];
   }
-  const bool shared = local_.size() == 1;  // links "always"
-  for (int l = 0; l < (shared ? 1 : n); ++l)
-    for (int j = 0; j < n; ++j) {
-      const auto jj = static_cast<std::size_t>(j);
-      if (delivered_[jj] && (shared || links_.linked(l, j)))
-        local_[static_cast<std::size_t>(l)].observe(disks_[jj], dt);
-    }
+  if (local_.size() == 1) {  // links "always": one map takes every delivered disk now
+    for (int j = 0; j < n; ++j)
+      if (delivered_[static_cast<std::size_t>(j)]) local_.observe(0, disks_[static_cast<std::size_t>(j)], dt);
+    return;
+  }
+  // P_l takes the disks of the delivering robots linked to l, j in index order; the updates
+  // wait for the reads that need them (LocalAssessments: the same maps, bit for bit).
+  local_.begin_step();
+  for (int j = 0; j < n; ++j)
+    if (delivered_[static_cast<std::size_t>(j)]) local_.post(j, disks_[static_cast<std::size_t>(j)]);
+  for (int l = 0; l < n; ++l)
+    for (int j = 0; j < n; ++j)
+      if (delivered_[static_cast<std::size_t>(j)] && links_.linked(l, j)) local_.receive(l, j, dt);
 }
 
 // 5, mode 1: Eq. (8), clipped to the workspace; ||f|| < eps1, or f = 0, stalls.

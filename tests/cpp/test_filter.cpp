@@ -1,7 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <stdexcept>
 #include <vector>
 
 #include "commfield/filter.hpp"
@@ -196,4 +199,102 @@ TEST(FusionFilter, RegionSumTracksTheMask) {
   EXPECT_NEAR(f.sum_P(), P.sum(), 1e-12 * P.sum());
   EXPECT_THROW(f.set_region(BoolMap::Constant(3, 1, true)), std::invalid_argument);
   EXPECT_THROW(FusionFilter(g, 0.0), std::invalid_argument);
+}
+
+// The team's deferred assessments against one eager LocalAssessment per robot, observed at
+// receive time: robots wandering (small steps and jumps, disks clipped at the edges), random
+// deliveries and links, reads of a disk (its cells must agree) and of whole maps, batches of
+// 1, 3 and 16 steps. Bit for bit: every comparison is exact.
+TEST(LocalAssessments, DeferredUpdatesEqualTheEagerOnesBitForBit) {
+  const Grid g(0.0, 0.0, 0.5, 60, 52);
+  const double side_x = 30.0, side_y = 26.0;
+  for (const Sensing& s : {Sensing::quartic(0.04, 5.0),
+                           Sensing::table(3.0, {25.0, 12.0, 3.0, 0.0}, {0.0, -8.0, -6.0, -1.0})}) {
+    for (int batch : {1, 3, 16}) {
+      const int n = 7;
+      const double P0 = 0.8, dt = 0.1;
+      LocalAssessments team(g, P0, n, n, batch);
+      std::vector<LocalAssessment> eager(static_cast<std::size_t>(n), LocalAssessment(g, P0));
+      std::vector<Disk> disks(static_cast<std::size_t>(n), Disk(g, s));
+      Disk probe(g, s);
+      Rng rng(static_cast<std::uint64_t>(100 + batch));
+      std::vector<double> x(n), y(n);
+      for (int k = 0; k < n; ++k) x[k] = side_x * rng.uniform(), y[k] = side_y * rng.uniform();
+      std::size_t most_waiting = 0;
+      long region_cells = 0;
+      for (int step = 0; step < 400; ++step) {
+        std::vector<int> delivered(n);
+        for (int k = 0; k < n; ++k) {
+          disks[k].place(g, x[k], y[k]);
+          delivered[k] = rng.uniform() < 0.85;
+        }
+        team.begin_step();
+        for (int j = 0; j < n; ++j)
+          if (delivered[j]) team.post(j, disks[j]);
+        std::vector<int> link(n * n, 0);
+        for (int a = 0; a < n; ++a) {
+          link[a * n + a] = 1;
+          for (int b = a + 1; b < n; ++b) link[a * n + b] = link[b * n + a] = rng.uniform() < 0.5;
+        }
+        for (int l = 0; l < n; ++l)
+          for (int j = 0; j < n; ++j)
+            if (delivered[j] && link[l * n + j]) {
+              team.receive(l, j, dt);
+              eager[l].observe(disks[j], dt);
+            }
+        most_waiting = std::max(most_waiting, team.n_waiting());
+        // Reads: each robot's own disk (the controller's), now and then a disk elsewhere and
+        // a whole map.
+        for (int l = 0; l < n; ++l) {
+          const Disk* region = &disks[l];
+          if (rng.uniform() < 0.1) {
+            probe.place(g, side_x * rng.uniform(), side_y * rng.uniform());
+            region = &probe;
+          }
+          const GridMap& got = team.information(l, *region);
+          const GridMap& want = eager[l].information();
+          for (const DiskRow& r : region->rows())
+            for (int j = r.j0; j < r.j1; ++j) {
+              ASSERT_EQ(got(r.i, j), want(r.i, j)) << "step " << step << " robot " << l;
+              ++region_cells;
+            }
+          if (rng.uniform() < 0.02) {
+            ASSERT_TRUE(team.information(l).cwiseEqual(want).all()) << "step " << step;
+            ASSERT_TRUE(team.P(l).cwiseEqual(eager[l].P()).all());
+          }
+        }
+        for (int k = 0; k < n; ++k) {  // move: mostly small steps, sometimes a jump
+          const bool jump = rng.uniform() < 0.03;
+          const double sx = jump ? side_x : 0.3, sy = jump ? side_y : 0.3;
+          x[k] = std::clamp(x[k] + sx * (rng.uniform() - 0.5), 0.0, side_x);
+          y[k] = std::clamp(y[k] + sy * (rng.uniform() - 0.5), 0.0, side_y);
+        }
+      }
+      EXPECT_GT(region_cells, 0);
+      if (batch > 1) {
+        EXPECT_GT(most_waiting, static_cast<std::size_t>(n)) << "nothing deferred";
+      }
+      for (int l = 0; l < n; ++l)
+        EXPECT_TRUE(team.information(l).cwiseEqual(eager[l].information()).all()) << l;
+      EXPECT_EQ(team.n_waiting(), 0u);
+    }
+  }
+}
+
+TEST(LocalAssessments, OneMapRunsAtOnceAndRefusesPosts) {
+  const Grid g(0.0, 0.0, 0.5, 20, 20);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  LocalAssessments one(g, 1.0, 1, 3);
+  LocalAssessment eager(g, 1.0);
+  Disk d(g, s);
+  d.place(g, 4.0, 6.0);
+  one.observe(0, d, 0.1);
+  eager.observe(d, 0.1);
+  EXPECT_EQ(one.map_of(2), 0);
+  EXPECT_EQ(one.n_waiting(), 0u);
+  EXPECT_TRUE(one.information(0).cwiseEqual(eager.information()).all());
+  one.begin_step();
+  EXPECT_THROW(one.post(0, d), std::logic_error);
+  EXPECT_THROW(LocalAssessments(g, 1.0, 2, 2, 0), std::invalid_argument);
+  EXPECT_THROW(LocalAssessments(g, -1.0, 2, 2), std::invalid_argument);
 }

@@ -50,6 +50,11 @@ class FusionFilter {
   long region_size_ = 0;
 };
 
+/// @brief Adds Psi(|q - xi|) dt over the disk's cells to an information map (ny cells per
+/// row), row by row: the one update of Eq. (10), shared by the classes below.
+void add_disk_information(double* info, long ny, const DiskRow* rows, std::size_t n_rows,
+                          const double* psi, double dt);
+
 /// @brief Robot l's local assessment P_l (Eq. 10), in information form, starting at P0.
 class LocalAssessment {
  public:
@@ -63,6 +68,81 @@ class LocalAssessment {
  private:
   Grid grid_;
   GridMap info_;
+};
+
+/// @brief The local assessments P_l (Eq. 10) of a team, in information form, starting at
+/// P0, with the updates of robot-robot links deferred to the reads that need them.
+///
+/// A step posts the disk of every delivering robot (post) and notes which map takes which
+/// disk (receive, in the order the eager update would run them). The updates wait in a
+/// per-map list and run, in the order noted, when a read needs them: information(l, region)
+/// runs every waiting update of map l that reaches the region's cells, with every earlier
+/// waiting update that reaches the same cells (by bounding boxes); information(l) runs them
+/// all; and all run once `batch` steps wait. So each cell of each map takes the same
+/// additions in the same order as LocalAssessment::observe called at receive time: the maps
+/// are the same bit for bit. What it saves: a map takes a batch's updates together, while
+/// the cells they touch are in cache, instead of one sweep through a map per linked pair and
+/// step (with many robots, R maps of a large grid do not fit in any cache).
+///
+/// With n_maps = 1 (links "always": every robot's map is the same) the updates run at
+/// observe(), as LocalAssessment's.
+class LocalAssessments {
+ public:
+  /// @brief n_maps maps (1, or one per robot) for n_robots robots; batch >= 1 steps wait at
+  /// most.
+  LocalAssessments(const Grid& g, double P0, int n_maps, int n_robots, int batch = 16);
+
+  int size() const { return static_cast<int>(info_.size()); }
+  /// @brief The map robot l reads (map 0 for every robot when there is one map).
+  int map_of(int l) const { return info_.size() == 1 ? 0 : l; }
+
+  /// @brief Map m takes robot j's disk of this step at once (no deferral).
+  void observe(int m, const Disk& disk, double dt);
+  /// @brief Starts a step; runs every waiting update once `batch` steps wait.
+  void begin_step();
+  /// @brief Robot j's disk of this step, kept for receive(); once per step and robot.
+  void post(int j, const Disk& disk);
+  /// @brief Map m takes robot j's posted disk of this step with weight dt (deferred).
+  void receive(int m, int j, double dt);
+
+  /// @brief Map m with every update run.
+  const GridMap& information(int m) const;
+  /// @brief Map m, up to date on the cells of `region` (others may still wait).
+  const GridMap& information(int m, const Disk& region) const;
+  /// @brief P = 1 / I of map m.
+  GridMap P(int m) const { return information(m).cwiseInverse(); }
+  /// @brief Updates waiting over all maps (for tests and benchmarks).
+  std::size_t n_waiting() const;
+
+ private:
+  struct Box {
+    int i0 = 0, i1 = -1, j0 = 0, j1 = -1;  // inclusive cell ranges; empty if i1 < i0
+    bool overlaps(const Box& o) const {
+      return i0 <= o.i1 && o.i0 <= i1 && j0 <= o.j1 && o.j0 <= j1;
+    }
+  };
+  struct Stamp {  // a posted disk: its rows and Psi per cell
+    std::vector<DiskRow> rows;
+    std::vector<double> psi;
+    Box box;
+  };
+  struct Item {
+    std::size_t slot;  // into ring_
+    double dt;
+  };
+  static Box box_of(const Disk& disk);
+  void apply(int m, const Item& item) const;
+  void run_all(int m) const;
+  void run_reaching(int m, const Box& region) const;
+
+  Grid grid_;
+  int n_robots_, batch_;
+  int step_in_batch_ = -1;
+  mutable std::vector<GridMap> info_;
+  std::vector<Stamp> ring_;  // batch_ x n_robots_: slot = step_in_batch * n_robots + j
+  mutable std::vector<std::vector<Item>> waiting_;  // per map, in the order received
+  mutable std::vector<char> mark_;                  // scratch of run_reaching
+  mutable std::vector<Box> need_;
 };
 
 }  // namespace commfield

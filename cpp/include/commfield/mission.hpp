@@ -218,9 +218,8 @@ class Mission {
 
   ControlTerms terms_at(int k, const Disk& disk) const;
   Eigen::Vector2d f_at(int k, const Disk& disk) const;
-  const LocalAssessment& local(int k) const {
-    return local_[local_.size() == 1 ? 0 : static_cast<std::size_t>(k)];
-  }
+  /// Robot k's P_k information, every update run.
+  const GridMap& local_information(int k) const { return local_.information(local_.map_of(k)); }
   const ConnectivityMap& conn(int k) const { return *conn_[static_cast<std::size_t>(k)]; }
 
   Grid grid_;
@@ -228,7 +227,7 @@ class Mission {
   Sensing sensing_;
   Rng rng_;
   FusionFilter fusion_;
-  std::vector<LocalAssessment> local_;  // one per robot; a single shared one for "always"
+  LocalAssessments local_;  // one per robot; a single shared one for "always"
   LinkModel links_;
   std::optional<SnrMemory> memory_;  // with measure_snr
   // Robot k plans on *conn_[k]; robots without a model of their own share one map.
