@@ -156,7 +156,7 @@ def cpp_rows(binary: Path, quick: bool) -> tuple[list[Row], float]:
         return [Row("C++ core (commfield_bench)", "not built", "-", None, "-")], float("nan")
     m = 500 if quick else 2000
     reps = 3 if quick else 5
-    filt = f"BM_(Dgemm/2000|KrigingSetup/{m}|Predict/{m})$"
+    filt = f"BM_(Dgemm/2000|KrigingSetup/{m}|Predict/{m})/real_time$"
     cmd = [
         str(binary),
         f"--benchmark_filter={filt}",
@@ -178,7 +178,8 @@ def cpp_rows(binary: Path, quick: bool) -> tuple[list[Row], float]:
         return res.get(name, {})
 
     dg = get("BM_Dgemm/2000/real_time")
-    dgemm = float(dg.get("GFLOP/s", float("nan"))) / 1e9 if dg else float("nan")
+    # The counters are in GFLOP/s already, the times in milliseconds.
+    dgemm = float(dg.get("GFLOP/s", float("nan"))) if dg else float("nan")
     rows = [
         Row(
             "DGEMM 2000 x 2000 (OpenBLAS via Eigen, the yardstick)",
@@ -191,7 +192,7 @@ def cpp_rows(binary: Path, quick: bool) -> tuple[list[Row], float]:
     ]
     pr = get(f"BM_Predict/{m}/real_time")
     if pr:
-        g = float(pr["GFLOP/s"]) / 1e9
+        g = float(pr["GFLOP/s"])
         rows.append(
             Row(
                 f"C++ Kriging::predict mean+std, 200², M = {m} (no set-up)",
@@ -204,7 +205,7 @@ def cpp_rows(binary: Path, quick: bool) -> tuple[list[Row], float]:
         )
     ks = get(f"BM_KrigingSetup/{m}/real_time")
     if ks:
-        g = float(ks["GFLOP/s"]) / 1e9
+        g = float(ks["GFLOP/s"])
         rows.append(
             Row(
                 f"C++ Kriging set-up (Cholesky + inverse), M = {m}",

@@ -54,15 +54,16 @@ def measure(n_robots: int, steps: int, seed: int, module_dir: str | None) -> dic
 
 
 def sweep(
-    counts: tuple[int, ...], steps: int, repeat: int, builds: dict[str, str | None]
+    counts: tuple[int, ...], steps: int, repeat: int, builds: dict[str, str | None], clock: str
 ) -> dict[str, dict[int, float]]:
-    """Median wall seconds per robot-step, per build and robot count (interleaved)."""
+    """Median seconds (clock "wall" or "cpu") per robot-step, per build and robot count
+    (interleaved)."""
     times: dict[str, dict[int, list[float]]] = {b: {r: [] for r in counts} for b in builds}
     for rep in range(repeat):
         for r in counts:
             for name, d in builds.items():
                 res = measure(r, steps, rep, d)
-                times[name][r].append(res["wall"] / (r * steps))
+                times[name][r].append(res[clock] / (r * steps))
     return {b: {r: statistics.median(v) for r, v in t.items()} for b, t in times.items()}
 
 
@@ -72,6 +73,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer steps and robot counts")
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="wall time, or this process's CPU time (steadier on a shared machine)",
+    )
     ap.add_argument("--child", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
@@ -83,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     if a.before:
         builds = {"before": a.before, "this build": None}
     print(f"# load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} at start")
-    res = sweep(counts, steps, 1 if a.quick else a.repeat, builds)
+    res = sweep(counts, steps, 1 if a.quick else a.repeat, builds, a.clock)
+    print(f"# {a.clock} time per robot-step, {steps} steps, median of {1 if a.quick else a.repeat}")
     head = "| robots | " + " | ".join(f"{b} µs/robot-step | ÷ 8 robots" for b in builds)
     if a.before:
         head += " | before / this build"

@@ -14,10 +14,6 @@ namespace {
 constexpr double kLn10 = 2.302585092994046;
 // Below this many sample-query pairs a parallel region costs more than it saves.
 constexpr Eigen::Index kParallelWork = Eigen::Index{1} << 18;
-// From this many samples the variance's triangular product runs as row panels of GEMMs of
-// this height (below, one dtrmm: the values differ from it by rounding only).
-constexpr Eigen::Index kGemmSize = 1024;
-constexpr Eigen::Index kPanel = 128;
 }  // namespace
 
 // Queries per block: large enough for an efficient multithreaded triangular product,
@@ -102,23 +98,9 @@ void Kriging::eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, double* 
     lapack::triangular_multiply_lower(linv_, w, false);
     quad = w.colwise().squaredNorm().transpose();
     lapack::triangular_multiply_lower(linv_, w, true);
-  } else if (m < kGemmSize) {
+  } else {
     lapack::triangular_multiply_lower(linv_, phi, false);
     quad = phi.colwise().squaredNorm().transpose();
-  } else {
-    // Row panels of V = L^{-1} phi, each one GEMM (L^{-1} is stored lower with zeros above,
-    // so a panel's rows r0..r1 need columns 0..r1 of L^{-1} and rows 0..r1 of phi); the
-    // squared column norms are added as each panel comes out, and V is never stored whole.
-    // A GEMM runs near the machine's peak where a triangular product does not; the zeros in
-    // the panels' diagonal blocks cost a fraction kPanel / m more flops.
-    Matrix v(std::min(kPanel, m), nb);
-    quad.setZero(nb);
-    for (Eigen::Index r0 = 0; r0 < m; r0 += kPanel) {
-      const Eigen::Index p = std::min(kPanel, m - r0), r1 = r0 + p;
-      auto vp = v.topRows(p);
-      vp.noalias() = linv_.block(r0, 0, p, r1) * phi.topRows(r1);
-      quad += vp.colwise().squaredNorm().transpose();
-    }
   }
   const double sill = z2 + params_.omega2;
 #pragma omp parallel for schedule(static) if (parallel)

@@ -211,9 +211,8 @@ def test_empty_queries(paper_fit):
 
 @pytest.mark.parametrize("omega2", [0.0, 0.5])
 def test_matches_sklearn_at_large_m(omega2, ref):
-    """From M = 1024 the variance runs as panels of GEMMs (a partial last panel here:
-    M = 1100 is not a multiple of the panel height), the queries in more than one block:
-    the same answers as scikit-learn to the same tolerance as the triangular product below."""
+    """M = 1100 samples, the queries in more than one block (a block holds about 2^22 / M
+    queries): the same answers as scikit-learn to the same tolerance as at small M."""
     p = cf.ChannelParams(K_PL=60.0, n_PL=2.0, zeta2=20.0, beta=50.0, omega2=omega2)
     grid = cf.Grid(size=(100.0, 100.0), cell=1.0)
     truth = cf.simulate_channel(grid, p, base=ref.BASE, base_height=ref.BASE_HEIGHT, seed=3)
