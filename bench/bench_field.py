@@ -43,6 +43,15 @@ CASES = {"hard": (100.0, 0.1), "paper": (100.0, 0.5), "quick": (100.0, 0.2)}
 
 
 def _peak_rss_mb() -> float:
+    # VmHWM: this process's own peak. getrusage's ru_maxrss keeps the parent's resident set
+    # at the fork, so a case launched from a large process would report the parent's size.
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return float(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 

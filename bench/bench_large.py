@@ -55,6 +55,15 @@ def _load(path: str):
 
 
 def _peak_rss_mb() -> float:
+    # VmHWM: this process's own peak. getrusage's ru_maxrss keeps the parent's resident set
+    # at the fork, so a case launched from a large process would report the parent's size.
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return float(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
