@@ -43,6 +43,8 @@ def _child(n_robots: int, steps: int, seed: int) -> None:
 
 def measure(n_robots: int, steps: int, seed: int, module_dir: str | None) -> dict[str, float]:
     env = dict(os.environ)
+    # What `import commfield` sets; a bare `_core` of another build would not set it.
+    env.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     if module_dir:  # time_mission_kernel imports a bare `_core` first
         env["PYTHONPATH"] = module_dir + os.pathsep + env.get("PYTHONPATH", "")
     cmd = [sys.executable, __file__, "--child", json.dumps([n_robots, steps, seed])]
