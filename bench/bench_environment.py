@@ -53,6 +53,9 @@ MAPS = {
 }
 THRESHOLD = 25.0
 ANTENNA = 1.5
+#: The obstacle-aware trend: an NLOS intercept, the P.526 diffraction loss, the obstructed
+#: length (on both maps the highest likelihood of the sets tried, at 3 covariates).
+COVARIATES = ("nlos", "diffraction_db", "obstructed_length")
 
 
 @dataclass
@@ -66,6 +69,7 @@ class Place:
     base: tuple[float, float]
     base_height: float
     frequency: float
+    tx_power: float
 
     @property
     def free(self) -> NDArray[np.bool_]:
@@ -93,83 +97,98 @@ def load_place(path: Path) -> Place:
         base=(float(ds.attrs["base_x"]), float(ds.attrs["base_y"])),
         base_height=float(ds.attrs["base_height"]),
         frequency=float(ds.attrs["frequency"]),
+        tx_power=float(ds.attrs["tx_power_dbm"]),
     )
 
 
 def _scores(
-    lam: NDArray[np.float64],
-    mean: NDArray[np.float64] | None,
+    mean: NDArray[np.float64],
     std: NDArray[np.float64] | None,
     truth: NDArray[np.float64],
+    threshold: float,
 ) -> dict[str, float]:
-    conn = truth >= THRESHOLD
-    pred = lam >= 0.5
-    far = np.abs(truth - THRESHOLD) > 3.0
+    """Agreement of (mean >= threshold), i.e. lambda-bar >= 0.5, with the truth; coverage."""
+    conn = truth >= threshold
+    pred = mean >= threshold
+    far = np.abs(truth - threshold) > 3.0
     out = {
         "agree": float(np.mean(pred == conn)),
         "agree_far": float(np.mean(pred[far] == conn[far])),
     }
-    if mean is not None and std is not None:
+    if std is not None:
         out["cover"] = float(np.mean(np.abs(truth - mean) <= 1.96 * std))
     return out
 
 
-def obstacle_aware_available() -> bool:
-    return "obstacles" in cf.ChannelModel._get_param_names()
+Prediction = tuple[NDArray[np.float64], NDArray[np.float64] | None, float]
 
 
-def run_commfield(place: Place, X: Any, y: Any, P: Any, aware: bool) -> dict[str, float]:
+def run_commfield(place: Place, X: Any, y: Any, P: Any, aware: bool) -> Prediction:
     kw: dict[str, Any] = {"base": place.base, "base_height": place.base_height}
     if aware:
-        kw.update(obstacles=place.obstacles, frequency=place.frequency)
+        kw.update(obstacles=place.obstacles, frequency=place.frequency, covariates=COVARIATES)
     t0 = time.perf_counter()
     model = cf.ChannelModel(**kw).fit(X, y)
     mean, std = model.predict(P, return_std=True)
     lam = model.connectivity(P, THRESHOLD)
     dt = time.perf_counter() - t0
-    return {**_scores(lam, mean, std, place.snr[place.free]), "seconds": dt}
+    # lambda-bar >= 0.5 exactly where the mean reaches the threshold (Eq. 7), so the other
+    # thresholds (transmit powers) are scored on the mean.
+    assert (
+        np.array_equal(lam >= 0.5, mean >= THRESHOLD)
+        or np.mean((lam >= 0.5) != (mean >= THRESHOLD)) < 1e-3
+    )
+    return np.asarray(mean), np.asarray(std), dt
 
 
-def run_pykrige(place: Place, X: Any, y: Any, P: Any) -> dict[str, float]:
+def run_pykrige(place: Place, X: Any, y: Any, P: Any) -> Prediction:
     from pykrige.ok import OrdinaryKriging
 
     t0 = time.perf_counter()
     ok = OrdinaryKriging(X[:, 0], X[:, 1], y, variogram_model="exponential")
     mean, var = ok.execute("points", P[:, 0], P[:, 1], backend="C")
     mean, std = np.asarray(mean), np.sqrt(np.maximum(np.asarray(var), 0.0))
-    dt = time.perf_counter() - t0
-    lam = (mean >= THRESHOLD).astype(float)
-    return {**_scores(lam, mean, std, place.snr[place.free]), "seconds": dt}
+    return mean, std, time.perf_counter() - t0
 
 
-def run_los(place: Place) -> dict[str, float]:
+def run_los(place: Place) -> Prediction:
+    """The rule as a 'mean': +inf in line of sight, -inf out of it."""
     t0 = time.perf_counter()
     geo = place.obstacles.geometry(place.base, place.base_height, place.frequency)
     dt = time.perf_counter() - t0
-    lam = geo.los[place.free].astype(float)
-    return {**_scores(lam, None, None, place.snr[place.free]), "seconds": dt}
+    return np.where(geo.los[place.free], np.inf, -np.inf), None, dt
+
+
+METHODS = ("commfield + obstacles", "commfield", "PyKrige OK", "LOS rule")
 
 
 def bench_place(
-    place: Place, draws: int, samples: int, seed: int
-) -> dict[str, list[dict[str, float]]]:
+    place: Place, draws: int, samples: int, seed: int, shifts: list[float]
+) -> dict[float, dict[str, list[dict[str, float]]]]:
+    """Scores per SNR shift (dB: a transmit power that much above the map's) and method."""
     P = place.free_points()
     truth = place.snr[place.free]
-    methods: dict[str, list[dict[str, float]]] = {}
-    if obstacle_aware_available():
-        methods["commfield + obstacles"] = []
-    methods.update({"commfield": [], "PyKrige OK": [], "LOS rule": []})
+    out: dict[float, dict[str, list[dict[str, float]]]] = {
+        s: {m: [] for m in METHODS} for s in shifts
+    }
     los = run_los(place)
     for d in range(draws):
         rng = np.random.default_rng([seed, d])
         idx = rng.choice(len(P), size=samples, replace=False)
         X, y = P[idx], truth[idx]
-        if "commfield + obstacles" in methods:
-            methods["commfield + obstacles"].append(run_commfield(place, X, y, P, aware=True))
-        methods["commfield"].append(run_commfield(place, X, y, P, aware=False))
-        methods["PyKrige OK"].append(run_pykrige(place, X, y, P))
-        methods["LOS rule"].append(los)
-    return methods
+        preds = {
+            "commfield + obstacles": run_commfield(place, X, y, P, aware=True),
+            "commfield": run_commfield(place, X, y, P, aware=False),
+            "PyKrige OK": run_pykrige(place, X, y, P),
+            "LOS rule": los,
+        }
+        for shift in shifts:
+            # SNR + shift >= 25 dB  <=>  SNR >= 25 - shift, for the truth and every predictor
+            # (each is equivariant to a constant added to the samples).
+            for name, (mean, std, dt) in preds.items():
+                score = _scores(mean, std, truth, THRESHOLD - shift)
+                out[shift][name].append({**score, "seconds": dt})
+    return out
 
 
 def _cell(values: list[float], digits: int = 3) -> str:
@@ -177,10 +196,11 @@ def _cell(values: list[float], digits: int = 3) -> str:
     return f"{np.median(v):.{digits}f} ({v.min():.{digits}f}–{v.max():.{digits}f})"
 
 
-def table(place: Place, methods: dict[str, list[dict[str, float]]]) -> str:
+def table(place: Place, shift: float, tx: float, methods: dict[str, list[dict[str, float]]]) -> str:
+    truth = place.snr[place.free] + shift
     rows = [
-        f"**{place.name}** ({int(place.free.sum())} free cells, "
-        f"{np.mean(place.snr[place.free] >= THRESHOLD):.1%} connected)",
+        f"**{place.name}**, {tx + shift:g} dBm ({int(place.free.sum())} free cells, "
+        f"{np.mean(truth >= THRESHOLD):.1%} connected)",
         "",
         "| method | agreement | agreement, > 3 dB from the threshold | 95 % coverage | seconds per draw |",
         "|---|---|---|---|---|",
@@ -192,17 +212,20 @@ def table(place: Place, methods: dict[str, list[dict[str, float]]]) -> str:
             f"{_cell([r['agree_far'] for r in runs])} | {cover} | "
             f"{np.median([r['seconds'] for r in runs]):.2f} |"
         )
-    truth = place.snr[place.free]
     conn = truth >= THRESHOLD
     rng = np.random.default_rng(0)
     budget = ", ".join(
-        f"s = {s:g} dB: {np.mean(((truth + rng.normal(0.0, s, truth.size)) >= THRESHOLD) == conn):.3f}"
+        f"{s:g} dB: {np.mean(((truth + rng.normal(0.0, s, truth.size)) >= THRESHOLD) == conn):.3f}"
         for s in (0.5, 1.0, 2.0)
     )
     near = ", ".join(
         f"{np.mean(np.abs(truth - THRESHOLD) < w):.1%} within {w:g} dB" for w in (1, 3)
     )
-    rows += ["", f"Error budget: truth + N(0, s²) agrees on {budget}; {near} of the threshold."]
+    rows += [
+        "",
+        f"Error budget: the true SNR plus independent N(0, s²) errors agrees on, for s = {budget}; "
+        f"{near} of the threshold.",
+    ]
     return "\n".join(rows)
 
 
@@ -212,6 +235,13 @@ def main() -> None:
     ap.add_argument("--draws", type=int, default=10)
     ap.add_argument("--samples", type=int, default=200)
     ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument(
+        "--shifts",
+        type=float,
+        nargs="*",
+        default=[0.0, -10.0, -20.0],
+        help="transmit powers relative to the map's (dB; the SNR moves by as much)",
+    )
     ap.add_argument("--quick", action="store_true", help="city.nc only, 3 draws")
     args = ap.parse_args()
     if args.quick:
@@ -219,8 +249,10 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f}; {args.samples} samples, {args.draws} draws\n")
     for name in args.maps:
         place = load_place(MAPS[name])
-        print(table(place, bench_place(place, args.draws, args.samples, args.seed)))
-        print()
+        scores = bench_place(place, args.draws, args.samples, args.seed, args.shifts)
+        for shift in args.shifts:
+            print(table(place, shift, place.tx_power, scores[shift]))
+            print()
     print(f"load average {os.getloadavg()[0]:.2f}")
 
 
