@@ -42,7 +42,7 @@ PARAM_NAMES = ("K_PL", "n_PL", "zeta2", "beta", "omega2")
 #: Trend covariates from obstacles (``ChannelModel(covariates=...)``); see ChannelModel.
 COVARIATES = ("nlos", "nlos_log_distance", "diffraction_db", "obstructed_length", "crossings")
 #: The covariates an obstacle-aware model uses unless told otherwise.
-DEFAULT_COVARIATES = ("nlos", "nlos_log_distance", "diffraction_db")
+DEFAULT_COVARIATES = ("nlos", "diffraction_db", "obstructed_length")
 EDGE_METHODS = ("deygout", "single")
 METHODS = ("mle", "wls")
 SOLVERS = ("auto", "dense", "sparse", "local")
@@ -191,8 +191,9 @@ class ChannelModel:
         result unchanged bit for bit. Not with ``solver="sparse"``.
     covariates : sequence of str, optional
         The trend covariates with ``obstacles`` (default ``DEFAULT_COVARIATES``:
-        ``("nlos", "nlos_log_distance", "diffraction_db")``); any of ``COVARIATES``, each
-        once. Only with ``obstacles``.
+        ``("nlos", "diffraction_db", "obstructed_length")``, the set of three with the
+        highest likelihood on both shipped city maps, 200 samples, 10 draws); any of
+        ``COVARIATES``, each once. Only with ``obstacles``.
     frequency : float
         Carrier frequency (Hz) of the diffraction loss (default 2.4e9).
     edge_method : {"deygout", "single"}

@@ -67,6 +67,8 @@ def test_ctrl_c_during_run(tmp_path):
             "run.T=1e7",
             "--set",
             "run.record_every=1000",
+            "--set",
+            "run.stop_when_done=false",  # else the robots are done and the run ends first
             "--no-progress",
             "--no-figures",
             "--out",
