@@ -92,7 +92,12 @@ def as_points(x: Any, name: str = "X") -> NDArray[np.float64]:
             )
     if a.ndim != 2 or a.shape[1] != 2:
         raise ValueError(f"{name} must have shape (n, 2) (one x, y row per point), got {a.shape}")
-    return np.ascontiguousarray(a)
+    a = np.ascontiguousarray(a)
+    if a.strides != (16, 8):
+        # NumPy calls a one-row view of any strides contiguous; the compiled core wants the
+        # plain layout.
+        a = a.copy(order="C")
+    return a
 
 
 def as_values(y: Any, n: int | None = None, name: str = "y") -> NDArray[np.float64]:
