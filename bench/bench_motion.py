@@ -1,5 +1,7 @@
 """Motion among obstacles: the kernel's robot-steps/s with and without a blocked mask, and
-the cost of one shortest-path distance field (8-connected Dijkstra), in one run.
+the cost of one shortest-path distance field (8-connected Dijkstra), in one run. The maze
+runs once with sensing occlusion off and once on (the default with walls: each placement
+of a sensing disk near a wall walks a segment to every cell of the disk).
 
     python bench/bench_motion.py [--robots 4] [--steps 3000]
 
@@ -29,7 +31,9 @@ def maze(nx: int, ny: int, every: int) -> np.ndarray:
     return b
 
 
-def run(n_robots: int, n_steps: int, blocked: np.ndarray | None) -> tuple[float, int, int]:
+def run(
+    n_robots: int, n_steps: int, blocked: np.ndarray | None, occlusion: bool = True
+) -> tuple[float, int, int]:
     nx, ny = 200, 200
     c = _core.MissionConfig()
     for k, v in dict(
@@ -48,6 +52,7 @@ def run(n_robots: int, n_steps: int, blocked: np.ndarray | None) -> tuple[float,
         setattr(c, k, v)
     if blocked is not None:
         c.blocked = blocked
+    c.sensing.occlusion = occlusion
     m = _core.Mission(_core.Grid(0.0, 0.0, 0.5, nx, ny), c)
     rng = np.random.default_rng(0)
     free = np.argwhere(~blocked) if blocked is not None else np.argwhere(np.ones((nx, ny), bool))
@@ -80,12 +85,16 @@ def main() -> None:
     walls = maze(200, 200, 20)
     base_s, base_ev, steps = run(a.robots, a.steps, None)
     base = a.robots * steps / base_s
-    print(f"free space : {base:12.0f} robot-steps/s ({base_ev} events)")
-    for name, mask in (("empty mask", np.zeros((200, 200), bool)), ("maze", walls)):
-        s, ev, steps = run(a.robots, a.steps, mask)
+    print(f"free space        : {base:12.0f} robot-steps/s ({base_ev} events)")
+    for name, mask, occ in (
+        ("empty mask", np.zeros((200, 200), bool), True),
+        ("maze, no occlusion", walls, False),
+        ("maze", walls, True),
+    ):
+        s, ev, steps = run(a.robots, a.steps, mask, occ)
         rate = a.robots * steps / s
         print(
-            f"{name:11s}: {rate:12.0f} robot-steps/s ({ev} events), x{rate / base:.2f} of free space"
+            f"{name:18s}: {rate:12.0f} robot-steps/s ({ev} events), x{rate / base:.2f} of free space"
         )
     for n in (200, 1000):
         g = cf.Grid(size=(n * 0.5, n * 0.5), cell=0.5)

@@ -80,7 +80,10 @@ void register_mission_config(py::module_& m) {
       .def_readwrite("dmax", &SensingConfig::dmax, "sensing radius (m) > 0")
       .def_readwrite("psi_table", &SensingConfig::psi_table,
                      "Psi on d = 0..dmax, uniform (replaces the quartic when non-empty)")
-      .def_readwrite("dpsi_table", &SensingConfig::dpsi_table, "Psi' on the same distances");
+      .def_readwrite("dpsi_table", &SensingConfig::dpsi_table, "Psi' on the same distances")
+      .def_readwrite("occlusion", &SensingConfig::occlusion,
+                     "with obstacles: cells a robot cannot see (blocked cells and cells behind "
+                     "them) are not sensed; no effect without obstacles");
   def_fields(sensing);
 
   py::class_<ControllerConfig> controller(m, "ControllerConfig",

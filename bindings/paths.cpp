@@ -1,12 +1,16 @@
-// Free space and shortest free paths (paths.hpp): argument conversion only.
+// Free space and shortest free paths (paths.hpp), and the sensing disk they occlude
+// (sensing.hpp): argument conversion only.
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <memory>
 #include <string>
 
+#include "commfield/mission.hpp"
 #include "commfield/paths.hpp"
+#include "commfield/sensing.hpp"
 #include "common.hpp"
 
 namespace py = pybind11;
@@ -84,4 +88,27 @@ void register_paths(py::module_& m) {
       },
       py::arg("grid"), py::arg("blocked"), py::arg("a"), py::arg("b"),
       "Whether the segment a -> b crosses only free cells");
+  m.def(
+      "sensed_psi",
+      [](const Grid& g, const SensingConfig& sensing, const Eigen::Vector2d& xi,
+         const py::object& blocked) {
+        sensing.validate();
+        if (!xi.allFinite())
+          throw py::value_error("xi must be a finite point, got (" + std::to_string(xi.x()) +
+                                ", " + std::to_string(xi.y()) + ")");
+        std::shared_ptr<const BoolMap> occ;
+        if (!blocked.is_none() && sensing.occlusion)
+          occ = std::make_shared<const BoolMap>(mask(blocked, g, "blocked"));
+        Disk d(g, sensing.sensing(), occ);
+        d.place(g, xi.x(), xi.y());
+        GridMap psi = GridMap::Zero(g.nx(), g.ny());
+        long t = 0;
+        for (const DiskRow& r : d.rows())
+          for (int j = r.j0; j < r.j1; ++j, ++t) psi(r.i, j) = d.psi()[t];
+        return psi;
+      },
+      py::arg("grid"), py::arg("sensing"), py::arg("xi"), py::arg("blocked") = py::none(),
+      "(nx, ny) Psi of each cell for a robot at xi, as the mission's sensing disk holds it: 0 "
+      "beyond dmax and, with blocked given and sensing.occlusion, 0 at the cells the robot "
+      "cannot see (blocked cells and cells behind them)");
 }

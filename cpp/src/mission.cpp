@@ -106,12 +106,16 @@ Mission::Mission(const Grid& grid, const MissionConfig& config)
       done_time_(static_cast<std::size_t>(cfg_.n_robots), std::numeric_limits<double>::quiet_NaN()),
       last_delivered_(Points::Constant(cfg_.n_robots, 2, std::numeric_limits<double>::quiet_NaN())) {
   if (obstacles()) require_grid_shape(cfg_.blocked, grid_, "blocked");
+  if (obstacles() && cfg_.sensing.occlusion) {
+    occluder_ = std::make_shared<const BoolMap>(cfg_.blocked);
+    probe_.set_occluder(grid_, occluder_);
+  }
   // With links "always" every robot receives every delivered observation: the N assessments
   // are identical, bit for bit, and one map holds them.
   const int n_local = links_.kind() == LinkModel::Kind::Always ? 1 : cfg_.n_robots;
   local_.reserve(static_cast<std::size_t>(n_local));
   for (int k = 0; k < n_local; ++k) local_.emplace_back(grid, cfg_.sensing.P0);
-  for (int k = 0; k < cfg_.n_robots; ++k) disks_.emplace_back(grid, sensing_);
+  for (int k = 0; k < cfg_.n_robots; ++k) disks_.emplace_back(grid, sensing_, occluder_);
   events_.reserve(static_cast<std::size_t>(3 * cfg_.n_robots + 1));
   hist_.n_robots = cfg_.n_robots;
   if (cfg_.learning.measure_snr) memory_.emplace(grid, cfg_.n_robots, cfg_.learning.sample_event_count);
@@ -310,14 +314,14 @@ Eigen::Vector2d Mission::f_at(int k, const Disk& disk) const {
 ControlTerms Mission::controller_terms(int k, const Eigen::Vector2d& xi) const {
   check_robot(k, "controller_terms");
   if (!xi.allFinite()) bad("controller_terms: xi must be finite, got (" + str(xi.x()) + ", " + str(xi.y()) + ")");
-  Disk d(grid_, sensing_);
+  Disk d = make_disk();
   d.place(grid_, xi.x(), xi.y());
   return terms_at(k, d);
 }
 
 Eigen::Vector2d Mission::control(int k) const {
   check_robot(k, "control");
-  Disk d(grid_, sensing_);
+  Disk d = make_disk();
   d.place(grid_, pos_(k, 0), pos_(k, 1));
   return f_at(k, d);
 }

@@ -3,6 +3,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "commfield/paths.hpp"
 #include "commfield/validation.hpp"
 
 namespace commfield {
@@ -77,12 +78,24 @@ Disk::Disk(const Grid& g, const Sensing& sensing)
   for (auto* v : {&dy_, &psi_, &sqrt_psi_, &dpsi_d_}) v->resize(rows * cols);
 }
 
+Disk::Disk(const Grid& g, const Sensing& sensing, std::shared_ptr<const BoolMap> occluder)
+    : Disk(g, sensing) {
+  set_occluder(g, std::move(occluder));
+}
+
+void Disk::set_occluder(const Grid& g, std::shared_ptr<const BoolMap> occluder) {
+  if (occluder) require_grid_shape(*occluder, g, "occluder");
+  occluder_ = std::move(occluder);
+  placed_ = false;
+}
+
 void Disk::place(const Grid& g, double x, double y) {
   x_ = x;
   y_ = y;
   placed_ = true;
   n_rows_ = 0;
   n_cells_ = 0;
+  n_occluded_ = 0;
   const double inv_h = 1.0 / g.cell(), x0 = g.x0(), y0 = g.y0(), h = g.cell(), r2 = r2_;
   const CellRange rg = g.disk_range(x, y, sensing_.dmax());
   const int nr = rg.i1 - rg.i0;
@@ -153,6 +166,34 @@ void Disk::place(const Grid& g, double x, double y) {
     }
     return 0;
   });
+  if (occluder_) occlude(g);
+}
+
+void Disk::occlude(const Grid& g) {
+  const BoolMap& blocked = *occluder_;
+  const int ny = g.ny();
+  // Nothing to hide unless a blocked cell lies in the rows' span.
+  bool any = false;
+  for (const DiskRow& r : rows()) {
+    const bool* B = blocked.data() + static_cast<long>(r.i) * ny;
+    for (int j = r.j0; j < r.j1 && !any; ++j) any = B[j];
+    if (any) break;
+  }
+  if (!any) return;
+  const BoolMapRef ref(blocked);
+  const Eigen::Vector2d from(x_, y_);
+  long t = 0;
+  for (const DiskRow& r : rows()) {
+    const double cx = g.cx(r.i);
+    for (int j = r.j0; j < r.j1; ++j, ++t) {
+      if (segment_free(g, ref, from, Eigen::Vector2d(cx, g.cy(j)))) continue;
+      const auto u = static_cast<std::size_t>(t);
+      psi_[u] = 0.0;
+      sqrt_psi_[u] = 0.0;
+      dpsi_d_[u] = 0.0;
+      ++n_occluded_;
+    }
+  }
 }
 
 }  // namespace commfield

@@ -7,7 +7,7 @@ import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['Base', 'ChannelParams', 'ControllerConfig', 'CovarianceBounds', 'EVENT_KINDS', 'EdgeMethod', 'FitReport', 'FitResult', 'Grid', 'Kriging', 'LearningConfig', 'Likelihood', 'LinkConfig', 'LocalKriging', 'Mission', 'MissionConfig', 'MleOptions', 'Mode', 'ObstacleCovariates', 'Obstacles', 'RunConfig', 'SensingConfig', 'SparseFitResult', 'SparseLikelihood', 'SparseMleOptions', 'TrendCovariates', 'WlsOptions', 'blocked_cells', 'covariate_names', 'distance_field', 'find_destination', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'inflate_obstacles', 'knife_edge_loss_db', 'profile_diffraction_db', 'segment_free', 'shortest_path', 'suggest_taper_range', 'wendland_taper']
+__all__: list[str] = ['Base', 'ChannelParams', 'ControllerConfig', 'CovarianceBounds', 'EVENT_KINDS', 'EdgeMethod', 'FitReport', 'FitResult', 'Grid', 'Kriging', 'LearningConfig', 'Likelihood', 'LinkConfig', 'LocalKriging', 'Mission', 'MissionConfig', 'MleOptions', 'Mode', 'ObstacleCovariates', 'Obstacles', 'RunConfig', 'SensingConfig', 'SparseFitResult', 'SparseLikelihood', 'SparseMleOptions', 'TrendCovariates', 'WlsOptions', 'blocked_cells', 'covariate_names', 'distance_field', 'find_destination', 'fit_mle', 'fit_mle_sparse', 'fit_wls', 'inflate_obstacles', 'knife_edge_loss_db', 'profile_diffraction_db', 'segment_free', 'sensed_psi', 'shortest_path', 'suggest_taper_range', 'wendland_taper']
 class Grid:
     """
     Axis-aligned rectangle of square cells
@@ -548,7 +548,7 @@ class SensingConfig:
     """
     Psi and the filters' prior P0
     """
-    fields: typing.ClassVar[tuple] = ('P0', 'alpha', 'dmax', 'psi_table', 'dpsi_table')
+    fields: typing.ClassVar[tuple] = ('P0', 'alpha', 'dmax', 'psi_table', 'dpsi_table', 'occlusion')
     def __init__(self, **kwargs) -> None:
         """
         Defaults, then the given fields (keywords)
@@ -590,6 +590,14 @@ class SensingConfig:
         """
     @dpsi_table.setter
     def dpsi_table(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def occlusion(self) -> bool:
+        """
+        with obstacles: cells a robot cannot see (blocked cells and cells behind them) are not sensed; no effect without obstacles
+        """
+    @occlusion.setter
+    def occlusion(self, arg0: bool) -> None:
         ...
     @property
     def psi_table(self) -> list[float]:
@@ -1028,6 +1036,10 @@ def profile_diffraction_db(s: typing.Annotated[numpy.typing.ArrayLike, numpy.flo
 def segment_free(grid: Grid, blocked: typing.Any, a: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"], b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"]) -> bool:
     """
     Whether the segment a -> b crosses only free cells
+    """
+def sensed_psi(grid: Grid, sensing: SensingConfig, xi: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"], blocked: typing.Any = None) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+    """
+    (nx, ny) Psi of each cell for a robot at xi, as the mission's sensing disk holds it: 0 beyond dmax and, with blocked given and sensing.occlusion, 0 at the cells the robot cannot see (blocked cells and cells behind them)
     """
 def shortest_path(grid: Grid, blocked: typing.Any, si: typing.SupportsInt | typing.SupportsIndex, sj: typing.SupportsInt | typing.SupportsIndex, gi: typing.SupportsInt | typing.SupportsIndex, gj: typing.SupportsInt | typing.SupportsIndex) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"], float]:
     """

@@ -530,6 +530,14 @@ class SensingSection(_Section):
     alpha: float = _param(0.04, "sensing gain alpha of Psi", "1/(m^4 s)", gt=0)
     dmax: float = _param(5.0, "sensing radius d_max", "m", gt=0)
     P0: float = _param(1.0, "initial error variance P(q, 0) everywhere", "field units^2", gt=0)
+    occlusion: bool = _param(
+        True,
+        "with obstacles (robots among walls): a robot senses only the cells it can see; the "
+        "segment to a cell's centre entering a blocked cell hides it (Psi = 0; blocked cells "
+        "are not sensed). No effect without obstacles; false: sensing through walls",
+        kind="bool",
+        hidden=True,
+    )
 
 
 @dataclass(frozen=True)

@@ -314,7 +314,10 @@ def set_motion_obstacles(
     of radius ``footprint`` (m) about the cell centre overlaps such a cell
     (:func:`commfield.paths.free_space_mask`). The kernel then keeps every robot out of the
     blocked cells, drives mode 2 along shortest free paths and takes their lengths in
-    Eq. (12) (``cpp/include/commfield/mission.hpp``).
+    Eq. (12) (``cpp/include/commfield/mission.hpp``). With ``config.sensing.occlusion``
+    (the scenario's ``sensing.occlusion``, default true) the blocked cells also occlude
+    sensing: a robot senses no blocked cell and no cell whose centre the segment from the
+    robot enters a blocked cell to reach.
     """
     from .paths import free_space_mask
 

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -148,4 +150,136 @@ TEST(Sensing, DiskLargerThanTheGrid) {
   disk.place(g, 1.3, 2.1);
   EXPECT_EQ(disk.n_cells(), g.size());
   EXPECT_EQ(disk.rows().size(), 10u);
+}
+
+// ------------------------------------------------------------------------------ occlusion
+
+namespace {
+
+// Brute force, independent of segment_free's column walk: whether the segment a -> b meets
+// the open interior of cell (i, j), by clipping it to the cell's square (Liang-Barsky); a
+// segment that only touches an edge or a corner does not.
+bool crosses_cell(const Grid& g, double ax, double ay, double bx, double by, int i, int j) {
+  const double h = g.cell();
+  const double x0 = g.x0() + i * h, y0 = g.y0() + j * h;
+  double t0 = 0.0, t1 = 1.0;
+  const double dx = bx - ax, dy = by - ay;
+  const double p[4] = {-dx, dx, -dy, dy};
+  const double q[4] = {ax - x0, x0 + h - ax, ay - y0, y0 + h - ay};
+  for (int k = 0; k < 4; ++k) {
+    if (p[k] == 0.0) {
+      if (q[k] <= 0.0) return false;  // parallel and outside (or on) this side
+      continue;
+    }
+    const double t = q[k] / p[k];
+    if (p[k] < 0.0) t0 = std::max(t0, t);
+    else t1 = std::min(t1, t);
+  }
+  // The clipped part must be longer than a point, and not run along an edge.
+  if (t1 - t0 <= 1e-12) return false;
+  const double mx = ax + 0.5 * (t0 + t1) * dx, my = ay + 0.5 * (t0 + t1) * dy;
+  return mx > x0 && mx < x0 + h && my > y0 && my < y0 + h;
+}
+
+}  // namespace
+
+TEST(Sensing, OcclusionWithoutBlockedCellsIsTheFreeDisk) {
+  const Grid g(-3.0, 2.0, 0.5, 40, 30);
+  const Sensing s = Sensing::quartic(0.04, 3.3);
+  Disk free_disk(g, s);
+  Disk occ(g, s, std::make_shared<const BoolMap>(BoolMap::Constant(g.nx(), g.ny(), false)));
+  EXPECT_TRUE(occ.occludes());
+  EXPECT_FALSE(free_disk.occludes());
+  Rng rng(11);
+  for (int k = 0; k < 50; ++k) {
+    const double x = -3.0 + 20.0 * rng.uniform(), y = 2.0 + 15.0 * rng.uniform();
+    free_disk.place(g, x, y);
+    occ.place(g, x, y);
+    ASSERT_EQ(occ.n_cells(), free_disk.n_cells());
+    EXPECT_EQ(occ.n_occluded(), 0);
+    for (long t = 0; t < occ.n_cells(); ++t) {
+      EXPECT_EQ(occ.psi()[t], free_disk.psi()[t]);
+      EXPECT_EQ(occ.sqrt_psi()[t], free_disk.sqrt_psi()[t]);
+      EXPECT_EQ(occ.dpsi_over_d()[t], free_disk.dpsi_over_d()[t]);
+    }
+  }
+}
+
+TEST(Sensing, AWallHidesTheCellsBehindIt) {
+  const Grid g(0.0, 0.0, 0.5, 30, 30);
+  auto wall = std::make_shared<BoolMap>(BoolMap::Constant(g.nx(), g.ny(), false));
+  wall->row(15).setConstant(true);  // the column of cells x in [7.5, 8) m, every y
+  const Sensing s = Sensing::quartic(0.04, 4.0);
+  Disk free_disk(g, s);
+  Disk occ(g, s, wall);
+  free_disk.place(g, 6.3, 7.1);
+  occ.place(g, 6.3, 7.1);
+  long t = 0, behind = 0, front = 0;
+  for (const DiskRow& r : occ.rows())
+    for (int j = r.j0; j < r.j1; ++j, ++t) {
+      if (r.i >= 15) {  // the wall and beyond: not sensed
+        EXPECT_EQ(occ.psi()[t], 0.0) << "cell " << r.i << ", " << j;
+        EXPECT_EQ(occ.sqrt_psi()[t], 0.0);
+        EXPECT_EQ(occ.dpsi_over_d()[t], 0.0);
+        EXPECT_GT(free_disk.psi()[t], 0.0);
+        ++behind;
+      } else {  // the robot's side: as in free space
+        EXPECT_EQ(occ.psi()[t], free_disk.psi()[t]);
+        EXPECT_GT(occ.psi()[t], 0.0);
+        ++front;
+      }
+    }
+  EXPECT_GT(behind, 10);
+  EXPECT_GT(front, 10);
+  EXPECT_EQ(occ.n_occluded(), behind);
+}
+
+TEST(Sensing, OcclusionMatchesABruteForceOnRandomMaps) {
+  Rng rng(29);
+  long hidden = 0, seen = 0;
+  for (int map = 0; map < 40; ++map) {
+    const Grid g(-1.0, 0.5, 0.5, 16 + map % 5, 14 + map % 3);
+    auto blocked = std::make_shared<BoolMap>(g.nx(), g.ny());
+    const double density = 0.05 + 0.25 * rng.uniform();
+    for (int i = 0; i < g.nx(); ++i)
+      for (int j = 0; j < g.ny(); ++j) (*blocked)(i, j) = rng.uniform() < density;
+    Disk free_disk(g, Sensing::quartic(0.04, 3.0));
+    Disk occ(g, Sensing::quartic(0.04, 3.0), blocked);
+    for (int k = 0; k < 10; ++k) {
+      double x = 0.0, y = 0.0;
+      int ci = 0, cj = 0;
+      do {  // a robot in a free cell
+        x = g.x0() + g.nx() * g.cell() * rng.uniform();
+        y = g.y0() + g.ny() * g.cell() * rng.uniform();
+        ci = static_cast<int>(std::floor((x - g.x0()) / g.cell()));
+        cj = static_cast<int>(std::floor((y - g.y0()) / g.cell()));
+      } while ((*blocked)(ci, cj));
+      free_disk.place(g, x, y);
+      occ.place(g, x, y);
+      ASSERT_EQ(occ.n_cells(), free_disk.n_cells());
+      long t = 0, n_hidden = 0;
+      for (const DiskRow& r : occ.rows())
+        for (int j = r.j0; j < r.j1; ++j, ++t) {
+          bool visible = !(*blocked)(r.i, j);
+          for (int a = 0; a < g.nx() && visible; ++a)
+            for (int b = 0; b < g.ny() && visible; ++b)
+              if ((*blocked)(a, b) && crosses_cell(g, x, y, g.cx(r.i), g.cy(j), a, b))
+                visible = false;
+          EXPECT_EQ(occ.psi()[t], visible ? free_disk.psi()[t] : 0.0)
+              << "map " << map << ", robot (" << x << ", " << y << "), cell " << r.i << ", " << j;
+          n_hidden += visible ? 0 : 1;
+          (visible ? seen : hidden) += 1;
+        }
+      EXPECT_EQ(occ.n_occluded(), n_hidden);
+    }
+  }
+  EXPECT_GT(hidden, 1000);  // the maps do hide cells, and leave others in sight
+  EXPECT_GT(seen, 1000);
+}
+
+TEST(Sensing, OccluderOfAnotherShapeIsRejected) {
+  const Grid g(0.0, 0.0, 0.5, 10, 8);
+  Disk d(g, Sensing::quartic(0.04, 2.0));
+  EXPECT_THROW(d.set_occluder(g, std::make_shared<const BoolMap>(BoolMap::Constant(8, 10, false))),
+               std::invalid_argument);
 }

@@ -233,9 +233,10 @@ def in_blocked(blocked: np.ndarray, pos: np.ndarray) -> np.ndarray:
     return np.asarray(blocked[i, j])
 
 
-def test_maze_mission_never_enters_a_blocked_cell() -> None:
+@pytest.mark.parametrize("occlusion", [False, True])
+def test_maze_mission_never_enters_a_blocked_cell(occlusion: bool) -> None:
     blocked = maze(NX, NY)
-    c = kernel_config(blocked=blocked, footprint=0.0)
+    c = kernel_config(blocked=blocked, footprint=0.0, occlusion=occlusion)
     m = _core.Mission(kernel_grid(), c)
     m.set_robots(np.array([[1.0, 1.0], [2.0, 18.0]]), np.array([1, 1], np.int32), np.zeros((2, 2)))
     events = drive(m)
@@ -259,7 +260,10 @@ def test_maze_mission_never_enters_a_blocked_cell() -> None:
                 paths.segment_free(g, blocked, a, c) and paths.segment_free(g, blocked, c, b)
                 for c in corners
             ), (a, b)
-    assert n_slid > 0  # the robots did meet the walls
+    # Sensing through the walls, the gradient pulls the robots into them: they slide. With
+    # occlusion the cells behind a wall do not pull (they are not sensed).
+    if not occlusion:
+        assert n_slid > 0
 
 
 def test_mode_two_follows_the_shortest_free_path() -> None:

@@ -41,6 +41,10 @@ struct SensingConfig {
   double dmax = 5.0;               ///< sensing radius (m) > 0
   std::vector<double> psi_table;   ///< if non-empty: Psi on d = 0..dmax, uniform, ends in 0
   std::vector<double> dpsi_table;  ///< Psi' on the same distances
+  /// With obstacles (MissionConfig::blocked non-empty): a cell whose centre a robot cannot
+  /// see (the segment to it enters a blocked cell; blocked cells themselves) is not sensed,
+  /// Psi = 0 there (Disk::set_occluder). No effect without obstacles.
+  bool occlusion = true;
 
   void validate() const;
   /// @brief The Psi described: the quartic, or the tables when given.
@@ -307,6 +311,9 @@ class Mission {
   std::vector<std::uint8_t> delivered_;
   std::vector<Disk> disks_;
   Disk probe_;
+  // The occluding mask of the sensing disks (cfg_.blocked; null: no occlusion).
+  std::shared_ptr<const BoolMap> occluder_;
+  Disk make_disk() const { return Disk(grid_, sensing_, occluder_); }
   std::vector<Event> events_;
   // Motion limits and obstacles: the speed over the last step, each mode-2 robot's
   // distance field from its target cell (rebuilt when the target cell changes), the done

@@ -4,9 +4,11 @@
 /// Psi'(d), the exploration weight Phi of Eq. (9), and the cells of a sensing disk.
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <vector>
 
 #include "commfield/grid.hpp"
+#include "commfield/validation.hpp"
 
 namespace commfield {
 
@@ -97,9 +99,26 @@ struct DiskRow {
 /// cells with Psi > 0), row by row, with Psi, sqrt(Psi) and Psi'(d)/d of each cell, so that
 /// the kernels applying one disk several times in a step (fusion center, every linked
 /// assessment, controller) evaluate Psi once. Placing allocates nothing.
+///
+/// Occlusion (set_occluder): with a grid-shaped mask (true: blocked) a cell whose centre the
+/// robot cannot see gets Psi = sqrt(Psi) = Psi'(d)/d = 0 (not sensed, and no pull in
+/// Eq. 9). Seen means segment_free (paths.hpp) from the robot to the cell centre: the
+/// segment enters only free cells, so blocked cells are never sensed and a segment that only
+/// grazes a blocked cell's edge or corner sees past it. The cells stay in the disk (rows and
+/// n_cells() do not change), so every consumer takes the occluded disk as it is. Without a
+/// mask the disk is exactly the free-space one.
 class Disk {
  public:
   Disk(const Grid& g, const Sensing& sensing);
+  /// @brief The disk with occlusion by `occluder` (null: none), see set_occluder().
+  Disk(const Grid& g, const Sensing& sensing, std::shared_ptr<const BoolMap> occluder);
+
+  /// @brief Occlusion by `occluder` (grid-shaped, true: blocked; null: none) from the next
+  /// place() on. Throws std::invalid_argument for a mask of another shape than the grid's.
+  void set_occluder(const Grid& g, std::shared_ptr<const BoolMap> occluder);
+  bool occludes() const { return occluder_ != nullptr; }
+  /// @brief Cells of the last placement that the occluder hid (0 without one).
+  long n_occluded() const { return n_occluded_; }
 
   /// @brief Moves the disk's centre to (x, y) and recomputes its cells and their Psi.
   void place(const Grid& g, double x, double y);
@@ -127,13 +146,15 @@ class Disk {
   const double* dpsi_over_d() const { return dpsi_d_.data(); }
 
  private:
+  void occlude(const Grid& g);  // zeroes the cells the occluder hides
   Sensing sensing_;
   double r2_ = 0.0, x_ = 0.0, y_ = 0.0;
   std::vector<DiskRow> rows_;  // capacity for every row of the bounding box; n_rows_ used
   std::size_t n_rows_ = 0;
   std::vector<double> dy_, psi_, sqrt_psi_, dpsi_d_;
   std::vector<double> guess_;  // per row of the bounding box: dx, interval guess, exactness
-  long n_cells_ = 0;
+  std::shared_ptr<const BoolMap> occluder_;
+  long n_cells_ = 0, n_occluded_ = 0;
   bool placed_ = false;
 };
 
