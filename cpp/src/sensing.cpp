@@ -1,5 +1,8 @@
 #include "commfield/sensing.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -169,9 +172,53 @@ void Disk::place(const Grid& g, double x, double y) {
   if (occluder_) occlude(g);
 }
 
+namespace {
+
+// Whether the segment from (u, v) (grid units, (x - x0) / h, inside the grid) to the centre
+// of cell (ti, tj) enters only free cells: an Amanatides-Woo walk through the cells it
+// passes, a pass through a corner (to within 1e-9 of the segment) stepping diagonally, as
+// segment_free's tolerance does. Returns -1 when the walk cannot decide as segment_free
+// would (a segment along a cell edge, or rounding that overshoots): the caller asks it.
+int walk_free(const bool* B, int nx, int ny, double u, double v, int ti, int tj) {
+  const double du = (ti + 0.5) - u, dv = (tj + 0.5) - v;
+  if ((du == 0.0 && std::abs(u - std::round(u)) < 1e-9) ||
+      (dv == 0.0 && std::abs(v - std::round(v)) < 1e-9))
+    return -1;
+  int i = std::clamp(static_cast<int>(std::floor(u)), 0, nx - 1);
+  int j = std::clamp(static_cast<int>(std::floor(v)), 0, ny - 1);
+  const double inf = std::numeric_limits<double>::infinity();
+  const int si = du > 0.0 ? 1 : -1, sj = dv > 0.0 ? 1 : -1;
+  const double tdx = du != 0.0 ? 1.0 / std::abs(du) : inf;
+  const double tdy = dv != 0.0 ? 1.0 / std::abs(dv) : inf;
+  double tx = du > 0.0 ? (i + 1 - u) * tdx : du < 0.0 ? (u - i) * tdx : inf;
+  double ty = dv > 0.0 ? (j + 1 - v) * tdy : dv < 0.0 ? (v - j) * tdy : inf;
+  const double eps = 1e-9;
+  for (int n = std::abs(ti - i) + std::abs(tj - j); n >= 0; --n) {
+    if (B[static_cast<long>(i) * ny + j]) return 0;
+    if (i == ti && j == tj) return 1;
+    if (std::abs(tx - ty) <= eps) {  // through a corner: neither side cell is entered
+      i += si;
+      j += sj;
+      tx += tdx;
+      ty += tdy;
+      --n;
+    } else if (tx < ty) {
+      i += si;
+      tx += tdx;
+    } else {
+      j += sj;
+      ty += tdy;
+    }
+    if (i < 0 || i >= nx || j < 0 || j >= ny) return -1;
+  }
+  return -1;
+}
+
+}  // namespace
+
 void Disk::occlude(const Grid& g) {
   const BoolMap& blocked = *occluder_;
-  const int ny = g.ny();
+  const int nx = g.nx(), ny = g.ny();
   // Nothing to hide unless a blocked cell lies in the rows' span.
   bool any = false;
   for (const DiskRow& r : rows()) {
@@ -182,15 +229,17 @@ void Disk::occlude(const Grid& g) {
   if (!any) return;
   const BoolMapRef ref(blocked);
   const Eigen::Vector2d from(x_, y_);
+  const double u = (x_ - g.x0()) / g.cell(), v = (y_ - g.y0()) / g.cell();
   long t = 0;
   for (const DiskRow& r : rows()) {
-    const double cx = g.cx(r.i);
     for (int j = r.j0; j < r.j1; ++j, ++t) {
-      if (segment_free(g, ref, from, Eigen::Vector2d(cx, g.cy(j)))) continue;
-      const auto u = static_cast<std::size_t>(t);
-      psi_[u] = 0.0;
-      sqrt_psi_[u] = 0.0;
-      dpsi_d_[u] = 0.0;
+      int seen = walk_free(blocked.data(), nx, ny, u, v, r.i, j);
+      if (seen < 0) seen = segment_free(g, ref, from, Eigen::Vector2d(g.cx(r.i), g.cy(j))) ? 1 : 0;
+      if (seen) continue;
+      const auto w = static_cast<std::size_t>(t);
+      psi_[w] = 0.0;
+      sqrt_psi_[w] = 0.0;
+      dpsi_d_[w] = 0.0;
       ++n_occluded_;
     }
   }

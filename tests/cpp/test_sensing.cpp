@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "commfield/paths.hpp"
 #include "commfield/random.hpp"
 #include "commfield/sensing.hpp"
 #include "messages.hpp"
@@ -282,4 +283,39 @@ TEST(Sensing, OccluderOfAnotherShapeIsRejected) {
   Disk d(g, Sensing::quartic(0.04, 2.0));
   EXPECT_THROW(d.set_occluder(g, std::make_shared<const BoolMap>(BoolMap::Constant(8, 10, false))),
                std::invalid_argument);
+}
+
+TEST(Sensing, OcclusionIsSegmentFreeAlsoThroughCornersAndAlongEdges) {
+  // Robots at cell centres (rays to other centres pass exactly through corners), on cell
+  // edges and corners (rays along edges), at the workspace's edge and anywhere.
+  Rng rng(41);
+  const Grid g(-1.0, 0.5, 0.5, 18, 15);
+  auto blocked = std::make_shared<BoolMap>(g.nx(), g.ny());
+  for (int i = 0; i < g.nx(); ++i)
+    for (int j = 0; j < g.ny(); ++j) (*blocked)(i, j) = rng.uniform() < 0.2;
+  const BoolMapRef ref(*blocked);
+  Disk occ(g, Sensing::quartic(0.04, 3.2), blocked);
+  long n = 0, hidden = 0;
+  for (int i = 0; i < g.nx(); ++i)
+    for (int j = 0; j < g.ny(); ++j) {
+      if ((*blocked)(i, j)) continue;
+      const double xe = g.x0() + i * g.cell(), ye = g.y0() + j * g.cell();
+      for (const auto& [x, y] : std::vector<std::pair<double, double>>{
+               {g.cx(i), g.cy(j)}, {xe, g.cy(j)}, {g.cx(i), ye}, {xe, ye},
+               {xe + g.cell() * rng.uniform(), ye + g.cell() * rng.uniform()}}) {
+        occ.place(g, x, y);
+        long t = 0;
+        for (const DiskRow& r : occ.rows())
+          for (int jj = r.j0; jj < r.j1; ++jj, ++t) {
+            const bool seen = segment_free(g, ref, Eigen::Vector2d(x, y),
+                                           Eigen::Vector2d(g.cx(r.i), g.cy(jj)));
+            EXPECT_EQ(occ.psi()[t] > 0.0, seen)  // the quartic is > 0 inside the disk
+                << "robot (" << x << ", " << y << "), cell " << r.i << ", " << jj;
+            ++n;
+            hidden += seen ? 0 : 1;
+          }
+      }
+    }
+  EXPECT_GT(hidden, 1000);
+  EXPECT_GT(n - hidden, 1000);
 }
