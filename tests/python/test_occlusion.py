@@ -163,3 +163,13 @@ def test_the_scenario_key() -> None:
     assert mission_config(sc).sensing.occlusion is True
     with pytest.raises(ValueError, match="occlusion"):
         sc.replace(**{"sensing.occlusion": "yes"})
+
+
+def test_bad_inputs_raise_value_errors() -> None:
+    g = _core.Grid(0.0, 0.0, H, 10, 8)
+    with pytest.raises(ValueError, match="blocked must have the grid's shape"):
+        _core.sensed_psi(g, sensing(), np.array([1.0, 1.0]), np.zeros((8, 10), bool))
+    with pytest.raises(ValueError, match="xi must be a finite point"):
+        _core.sensed_psi(g, sensing(), np.array([np.nan, 1.0]))
+    with pytest.raises(ValueError, match="psi_dmax"):
+        _core.sensed_psi(g, sensing(dmax=-1.0), np.array([1.0, 1.0]))
