@@ -127,7 +127,9 @@ struct History {
 ///     a < b in order, before the step's observation noise); with measure_snr each robot l
 ///     keeps the SNR of the cell of every robot linked to it (itself included), and raises
 ///     "samples" (before the step's other events) when sample_event_count new cells wait;
-///  3. fusion-center filter (Eq. 3) over each delivering robot's disk, robots in index order;
+///  3. fusion-center filter (Eq. 3) over each delivering robot's disk, robots in index order
+///     (with obstacles and sensing.occlusion every disk, the controller's too, leaves out the
+///     cells its robot cannot see: Disk::set_occluder);
 ///  4. local assessments (Eq. 10): P_l takes the disks of every delivering j in {l} and the
 ///     robots linked to l, j in index order;
 ///  5. controls with the P_l of this step, then motion by mode: 1 Eq. (8) (clipped to the
