@@ -764,3 +764,17 @@ def test_readme_marks_the_tables_of_its_sweeps():
     assert ("paper-comparison", "main") in found and ("paper-comparison", "paired") in found
     assert ("online-learning", "main") in found and ("online-learning", "paired") in found
     assert all((root / "examples" / "sweeps" / f"{s}.toml").is_file() for s, _ in found)
+
+
+def test_city_comparison_sweep_file():
+    """The shipped city sweep parses: the city preset as its base, obstacle-aware learning as
+    an axis; every run's scenario is the city one with those changes."""
+    from commfield.sweep import load_sweep
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "sweeps" / "city-comparison.toml"
+    spec = load_sweep(path)
+    assert len(spec.runs) == 20 * 4 * 2
+    first = spec.runs[0].scenario
+    city = Scenario.city()
+    assert first.channel == city.channel and first.obstacles == city.obstacles
+    assert {r.scenario.learning.obstacle_aware for r in spec.runs} == {True, False}

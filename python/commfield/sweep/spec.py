@@ -173,7 +173,7 @@ def _base_file(raw: str, base_dir: Path | None) -> Scenario:
     if not p.is_file():
         raise ValueError(
             f"sweep key 'base' = {raw!r}: no scenario file {str(p)!r}; allowed: "
-            '"paper", a scenario file path (relative to the sweep file) or a table'
+            '"paper", "city", a scenario file path (relative to the sweep file) or a table'
         )
     try:
         return Scenario.from_toml(p)
@@ -182,9 +182,12 @@ def _base_file(raw: str, base_dir: Path | None) -> Scenario:
 
 
 def _load_base(raw: Any, base_dir: Path | None) -> Scenario:
-    """The ``base`` key: "paper" (or absent), a scenario file or an inline table."""
+    """The ``base`` key: a preset ("paper", the default, or "city"), a scenario file or an
+    inline table."""
     if raw is None or raw == "paper":
         return Scenario.paper()
+    if raw == "city":
+        return Scenario.city()
     if isinstance(raw, str):
         return _base_file(raw, base_dir)
     if isinstance(raw, dict):
@@ -193,8 +196,8 @@ def _load_base(raw: Any, base_dir: Path | None) -> Scenario:
         except ValueError as err:
             raise ValueError(f"sweep key 'base': {err}") from None
     raise ValueError(
-        f"sweep key 'base' = {raw!r} is not allowed; allowed: \"paper\", a scenario "
-        "file path or a table"
+        f'sweep key \'base\' = {raw!r} is not allowed; allowed: "paper", "city", a '
+        "scenario file path or a table"
     )
 
 
