@@ -280,6 +280,7 @@ class WaypointStrategy(Strategy):
             self.routes.append(
                 np.column_stack((np.clip(r[:, 0], x0, x1), np.clip(r[:, 1], y0, y1)))
             )
+        self.routes = _reachable_routes(ctx, self.routes)
         self.index = [0] * ctx.n_robots
         self.n_arrivals = [0] * ctx.n_robots
         return [self._goto(k) for k in range(ctx.n_robots)]
@@ -317,6 +318,29 @@ class WaypointStrategy(Strategy):
 
     def describe(self) -> dict[str, Any]:
         return {"strategy": self.name}
+
+
+def _reachable_routes(ctx: Context, routes: list[NDArray[np.float64]]) -> list[NDArray[np.float64]]:
+    """Among obstacles, each route keeps only the waypoints in free cells its robot can reach
+    from its start (the kernel drives the shortest free paths between them); without
+    obstacles the routes are returned as they are."""
+    mask = getattr(getattr(ctx.mission, "config", None), "blocked", None)
+    if mask is None:
+        return routes
+    from .paths import distance_field
+
+    blocked = np.asarray(mask, dtype=bool)
+    starts = np.asarray(ctx.scenario.robots.start, dtype=np.float64)
+    out = []
+    for k, r in enumerate(routes):
+        start = ctx.grid.cell_of(starts[k : k + 1])[0]
+        dist, _ = distance_field(ctx.grid, blocked, (int(start[0]), int(start[1])))
+        if len(r) == 0:
+            out.append(r)
+            continue
+        ij = ctx.grid.cell_of(r)
+        out.append(r[np.isfinite(dist[ij[:, 0], ij[:, 1]])])
+    return out
 
 
 class Lawnmower(WaypointStrategy):

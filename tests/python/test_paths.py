@@ -459,3 +459,22 @@ def test_a_run_among_walls_keeps_every_robot_in_free_cells() -> None:
     # The inflated walls are wider than the walls themselves (footprint 0.3 m > h / 2).
     assert blocked.sum() > (heights > 0.3).sum()
     assert not blocked[30:34, 10:14].all()
+
+
+def test_lawnmower_among_buildings_keeps_to_reachable_free_cells():
+    """Among obstacles a waypoint planner's routes keep only free cells reachable from the
+    robot's start, and its robots never stand in a blocked cell."""
+    import commfield as cf
+    from commfield.baselines import Lawnmower
+
+    sc = cf.Scenario.city().replace(**{"run.T": 30.0, "strategy": "lawnmower"})
+    planner = Lawnmower()
+    r = cf.run(sc, strategy=planner)
+    blocked = np.asarray(r.dataset.obstacle_height.values) > 0
+    grid = cf.Grid(size=sc.workspace.size, cell=sc.workspace.cell, origin=sc.workspace.origin)
+    for route in planner.routes:
+        ij = grid.cell_of(route)
+        assert not blocked[ij[:, 0], ij[:, 1]].any()
+    pos = np.asarray(r.dataset.position.values).reshape(-1, 2)
+    ij = grid.cell_of(pos)
+    assert not blocked[ij[:, 0], ij[:, 1]].any()
