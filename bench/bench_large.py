@@ -40,6 +40,8 @@ import textwrap
 import time
 from pathlib import Path
 
+from bench_field import _peak_rss_mb  # this process's own peak (VmHWM)
+
 BASE = (10.0, 10.0)
 HEIGHT = 0.5
 THRESHOLD = 25.0
@@ -52,19 +54,6 @@ def _load(path: str):
 
     d = np.load(path)
     return d["X"], d["y"]
-
-
-def _peak_rss_mb() -> float:
-    # VmHWM: this process's own peak. getrusage's ru_maxrss keeps the parent's resident set
-    # at the fork, so a case launched from a large process would report the parent's size.
-    try:
-        with open("/proc/self/status", encoding="ascii") as f:
-            for line in f:
-                if line.startswith("VmHWM:"):
-                    return float(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def case_make_data(out: str, m: int, cell: float, seed: int) -> dict:

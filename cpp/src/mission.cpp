@@ -12,15 +12,6 @@ namespace commfield {
 
 namespace {
 
-[[noreturn]] void bad(const std::string& msg) { throw std::invalid_argument(msg); }
-
-template <class T>
-std::string str(const T& v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
 const MissionConfig& validated(const MissionConfig& c) {
   c.validate();
   return c;

@@ -8,20 +8,9 @@
 #include <stdexcept>
 #include <utility>
 
+#include "commfield/validation.hpp"
+
 namespace commfield {
-
-namespace {
-
-[[noreturn]] void bad(const std::string& msg) { throw std::invalid_argument(msg); }
-
-template <class T>
-std::string str(const T& v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
-}  // namespace
 
 BoolMap inflate_obstacles(const Grid& g, const BoolMapRef& obstacle, double radius) {
   require_grid_shape(obstacle, g, "obstacle");

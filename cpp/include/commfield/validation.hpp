@@ -14,6 +14,16 @@ namespace commfield {
 using BoolMap = Eigen::Array<bool, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using BoolMapRef = Eigen::Ref<const BoolMap>;
 
+/// @brief Throws std::invalid_argument(message): the one way the core reports a bad argument.
+[[noreturn]] inline void bad(const std::string& message) { throw std::invalid_argument(message); }
+/// @brief A value as its message text (operator<<).
+template <class T>
+std::string str(const T& v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
 /// @brief "name must be a finite positive number, got v" unless 0 < v < inf.
 void require_positive(const char* name, double v);
 /// @brief "name must be a finite non-negative number, got v" unless 0 <= v < inf.
