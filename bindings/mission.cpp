@@ -240,6 +240,31 @@ void register_mission(py::module_& m) {
           "(dB), from now on; the destination search (Eq. 12) keeps the map of "
           "set_connectivity, and set_connectivity makes that map the controller's source again")
       .def(
+          "set_link_obstacles",
+          [](Mission& self, const Obstacles& obstacles, double frequency, EdgeMethod method) {
+            Radio radio;
+            radio.frequency = frequency;
+            radio.method = method;
+            self.set_link_obstacles(obstacles, radio);
+          },
+          py::arg("obstacles"), py::arg("frequency") = 2.4e9,
+          py::arg("method") = EdgeMethod::deygout,
+          "The robot-robot links see these obstacles (a _core.Obstacles on the mission's grid) "
+          "from the next step on: disk links need line of sight, fading links lose the "
+          "knife-edge diffraction loss at this frequency (Hz) over the path between the robots")
+      .def(
+          "links",
+          [](const Mission& self) {
+            const LinkModel& l = self.links();
+            const int n = l.n_robots();
+            py::array_t<bool> out({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(n)});
+            auto v = out.mutable_unchecked<2>();
+            for (int a = 0; a < n; ++a)
+              for (int b = 0; b < n; ++b) v(a, b) = l.linked(a, b);
+            return out;
+          },
+          "(N, N) bool: which robots were linked in the last step (symmetric, diagonal true)")
+      .def(
           "lambda_eval",
           [](const Mission& self, int k) { return std::string(lambda_eval_name(self.lambda_eval(k))); },
           py::arg("k"),

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 #include "commfield/validation.hpp"
 
@@ -55,11 +56,28 @@ bool LinkModel::pair_linked(const Points& pos, int a, int b, Rng& rng) const {
   }
   const double dx = pos(a, 0) - pos(b, 0), dy = pos(a, 1) - pos(b, 1);
   const double d = std::sqrt(dx * dx + dy * dy);
-  if (kind_ == Kind::Disk) return d <= cfg_.radius;
+  if (kind_ == Kind::Disk) {
+    if (!(d <= cfg_.radius)) return false;
+    return !obstacles_ || obstacles_->between(pos(a, 0), pos(a, 1), pos(b, 0), pos(b, 1),
+                                              radio_, false)
+                              .los;
+  }
   // Path loss plus a fresh fading draw per pair and step.
   const double gain =
       cfg_.K - 10.0 * cfg_.n * std::log10(std::max(d, 1e-3)) + cfg_.sigma * rng.normal();
-  return gain >= cfg_.threshold;
+  if (!(gain >= cfg_.threshold)) return false;
+  if (!obstacles_) return true;
+  // Among obstacles the diffraction loss (>= 0) can only unlink the pair.
+  const double loss =
+      obstacles_->between(pos(a, 0), pos(a, 1), pos(b, 0), pos(b, 1), radio_).diffraction_db;
+  return gain - loss >= cfg_.threshold;
+}
+
+void LinkModel::set_obstacles(std::shared_ptr<const Obstacles> obstacles, const Radio& radio) {
+  if (!obstacles) throw std::invalid_argument("set_obstacles: the obstacle map is null");
+  radio.validate();
+  obstacles_ = std::move(obstacles);
+  radio_ = radio;
 }
 
 void LinkModel::draw(const Points& pos, Rng& rng) {

@@ -158,6 +158,18 @@ void Mission::set_connectivity_source(std::shared_ptr<const ConnectivitySource> 
     source_[static_cast<std::size_t>(robot)] = std::move(source);
 }
 
+void Mission::set_link_obstacles(const Obstacles& obstacles, const Radio& radio) {
+  const Grid& g = obstacles.grid();
+  if (g.nx() != grid_.nx() || g.ny() != grid_.ny() || g.x0() != grid_.x0() ||
+      g.y0() != grid_.y0() || g.cell() != grid_.cell())
+    bad("set_link_obstacles: the obstacle map's grid (" + str(g.nx()) + " x " + str(g.ny()) +
+        " cells of " + str(g.cell()) + " m at (" + str(g.x0()) + ", " + str(g.y0()) +
+        ")) must be the mission's (" + str(grid_.nx()) + " x " + str(grid_.ny()) +
+        " cells of " + str(grid_.cell()) + " m at (" + str(grid_.x0()) + ", " +
+        str(grid_.y0()) + "))");
+  links_.set_obstacles(std::make_shared<const Obstacles>(obstacles), radio);
+}
+
 LambdaEval Mission::lambda_eval(int k) const {
   check_robot(k, "lambda_eval");
   return source(k).evaluation();

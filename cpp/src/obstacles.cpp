@@ -344,6 +344,21 @@ PathGeometry Obstacles::path(const Base& base, double x, double y, const Radio& 
   return trace(base, x, y, radio, prof);
 }
 
+PathGeometry Obstacles::between(double ax, double ay, double bx, double by, const Radio& radio,
+                                bool diffraction) const {
+  check_point(ax, ay, 0);
+  check_point(bx, by, 1);
+  const Base a{ax, ay, 0.0};  // both antennas in the robots' antenna plane
+  if (!diffraction) {
+    PathGeometry g;
+    walk(a, bx, by, g, nullptr);
+    return g;
+  }
+  radio.validate();
+  thread_local std::vector<ProfilePoint> prof;  // the links call this for every pair and step
+  return trace(a, bx, by, radio, prof);
+}
+
 std::vector<ProfilePoint> Obstacles::profile(const Base& base, double x, double y) const {
   check_base(base);
   check_point(x, y, 0);

@@ -13,8 +13,9 @@ Importing this module registers, with :func:`commfield.registry.register_strateg
     the predicted region into equal areas rather than the workspace into equal widths.
 ``"random_waypoint"`` (:class:`RandomWaypoint`)
     Each robot goes to a point drawn uniformly in the workspace, then to the next one
-    (no pause). The draws come from the run's root seed (see :class:`RandomWaypoint`), so
-    a run is replayed bit for bit from its scenario.
+    (no pause); among obstacles, uniformly in the free cells it can reach, travelling the
+    shortest free paths between them. The draws come from the run's root seed (see
+    :class:`RandomWaypoint`), so a run is replayed bit for bit from its scenario.
 ``"oracle"`` (:class:`Oracle`)
     The paper's communication-aware strategy (:class:`~commfield.strategies.CommunicationAware`)
     planning on the true channel instead of the learned one: it bounds what better channel
@@ -320,26 +321,37 @@ class WaypointStrategy(Strategy):
         return {"strategy": self.name}
 
 
+def _reachable_cells(ctx: Context) -> list[NDArray[np.bool_]] | None:
+    """Among obstacles, per robot the ``grid.shape`` mask of the free cells it can reach from
+    its start (8-connected, :func:`commfield.paths.distance_field` over the kernel's
+    ``blocked`` cells); None without obstacles."""
+    mask = getattr(getattr(ctx.mission, "config", None), "blocked", None)
+    if mask is None or np.asarray(mask).size == 0:
+        return None
+    from .paths import distance_field
+
+    blocked = np.asarray(mask, dtype=bool)
+    starts = np.asarray(ctx.scenario.robots.start, dtype=np.float64).reshape(-1, 2)
+    ij = ctx.grid.cell_of(starts)
+    return [
+        np.isfinite(distance_field(ctx.grid, blocked, (int(i), int(j)))[0]) for i, j in ij
+    ]
+
+
 def _reachable_routes(ctx: Context, routes: list[NDArray[np.float64]]) -> list[NDArray[np.float64]]:
     """Among obstacles, each route keeps only the waypoints in free cells its robot can reach
     from its start (the kernel drives the shortest free paths between them); without
     obstacles the routes are returned as they are."""
-    mask = getattr(getattr(ctx.mission, "config", None), "blocked", None)
-    if mask is None:
+    reach = _reachable_cells(ctx)
+    if reach is None:
         return routes
-    from .paths import distance_field
-
-    blocked = np.asarray(mask, dtype=bool)
-    starts = np.asarray(ctx.scenario.robots.start, dtype=np.float64)
     out = []
     for k, r in enumerate(routes):
-        start = ctx.grid.cell_of(starts[k : k + 1])[0]
-        dist, _ = distance_field(ctx.grid, blocked, (int(start[0]), int(start[1])))
         if len(r) == 0:
             out.append(r)
             continue
         ij = ctx.grid.cell_of(r)
-        out.append(r[np.isfinite(dist[ij[:, 0], ij[:, 1]])])
+        out.append(r[reach[k][ij[:, 0], ij[:, 1]]])
     return out
 
 
@@ -439,6 +451,13 @@ class ConnectedLawnmower(Lawnmower):
 class RandomWaypoint(WaypointStrategy):
     """Random waypoint mobility: go to a point drawn uniformly in W, then the next.
 
+    Among obstacles (the kernel's ``blocked`` cells) the points are drawn uniformly in the
+    free cells the robot can reach from its start (8-connected, as the kernel drives): a
+    cell uniformly among them, then a point uniformly in it (every cell has the same area,
+    so the point is uniform over that free area). The kernel drives the shortest free path
+    to each (mode 2, ``cpp/include/commfield/mission.hpp``). A robot that can reach no free
+    cell stops. Without obstacles the draws are those of a plain uniform point in W.
+
     The points come from ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(4,)))``
     — the fifth child of the scenario's root seed (``SeedSequence(seed).spawn(5)[4]``),
     after its channel, samples, field and mission children — drawn in the order the
@@ -457,16 +476,35 @@ class RandomWaypoint(WaypointStrategy):
         seq = np.random.SeedSequence(ctx.scenario.seed, spawn_key=(STRATEGY_SEED_CHILD,))
         self.rng = np.random.default_rng(seq)
         self.waypoints: list[list[tuple[float, float]]] = [[] for _ in range(ctx.n_robots)]
+        reach = _reachable_cells(ctx)
+        # Flat indices i * ny + j of the cells each robot may draw (None: all of W).
+        self.cells: list[NDArray[np.int64]] | None = (
+            None if reach is None else [np.flatnonzero(r) for r in reach]
+        )
         return [self._draw(ctx, k)[None, :] for k in range(ctx.n_robots)]
 
     def _draw(self, ctx: Context, k: int) -> NDArray[np.float64]:
         x0, x1, y0, y1 = ctx.grid.extent
-        p = np.array([self.rng.uniform(x0, x1), self.rng.uniform(y0, y1)])
+        if self.cells is None:
+            p = np.array([self.rng.uniform(x0, x1), self.rng.uniform(y0, y1)])
+        else:
+            cells = self.cells[k]
+            if len(cells) == 0:
+                return np.empty(0)
+            i, j = divmod(int(cells[self.rng.integers(len(cells))]), ctx.grid.shape[1])
+            h = ctx.grid.cell
+            # About the cell's centre, a hair (1e-9 h) inside its edges, so that rounding
+            # cannot carry the point onto a neighbour.
+            u, v = (self.rng.uniform(-0.5, 0.5, size=2) * (1.0 - 1e-9)).tolist()
+            p = np.array([x0 + (i + 0.5 + u) * h, y0 + (j + 0.5 + v) * h])
         self.waypoints[k].append((float(p[0]), float(p[1])))
         return p
 
     def next_waypoint(self, ctx: Context, k: int) -> bool:
-        self.routes[k] = self._draw(ctx, k)[None, :]
+        p = self._draw(ctx, k)
+        if len(p) == 0:
+            return False
+        self.routes[k] = p[None, :]
         self.index[k] = 0
         return True
 

@@ -706,6 +706,15 @@ class LinksSection(_Section):
     threshold: float = _param(
         25.0, "fading: linked iff K - 10 n log10(d) + draw >= threshold", "dB"
     )
+    obstacles: bool = _param(
+        True,
+        "with obstacles: the links see the buildings on the straight path between the two "
+        "robots' antennas, with the channel's geometry: 'disk' needs line of sight, 'fading' "
+        "subtracts the ITU-R P.526 knife-edge diffraction loss ('always', 'never' unchanged). "
+        "No effect without obstacles; false: links as in free space",
+        kind="bool",
+        hidden=True,
+    )
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,8 @@ from .world import (
     build_world,
     check_world,
     mission_config,
+    radio_frequency,
+    set_link_obstacles,
     set_motion_obstacles,
     world_key,
 )
@@ -242,6 +244,9 @@ def _build_mission(sc: Scenario, world: World, strategy: Strategy) -> Any:
     if hasattr(strategy, "configure"):
         strategy.configure(config, sc)
     mission = mission_cls(world.grid._core, config)
+    if world.obstacles is not None and sc.links.obstacles:
+        # Robot-robot links over the buildings: line of sight or diffraction (links.hpp).
+        set_link_obstacles(mission, world.obstacles, radio_frequency(sc))
     mission.set_field(world.field)
     mission.set_snr(world.truth.snr_db, sc.channel.threshold)
     return mission

@@ -45,6 +45,8 @@ __all__ = [
     "check_world",
     "compiled_kernel",
     "mission_config",
+    "radio_frequency",
+    "set_link_obstacles",
     "set_motion_obstacles",
     "world_key",
 ]
@@ -98,8 +100,7 @@ def build_world(scenario: Scenario, field: Any = None) -> World:
     los = None
     if obstacles is not None:
         _check_free(sc, obstacles)
-        frequency = sc.map_header().frequency if ch.kind == "map" else None
-        los = obstacles.geometry(ch.base, ch.base_height, frequency or 2.4e9).los
+        los = obstacles.geometry(ch.base, ch.base_height, radio_frequency(sc)).los
     X, y = _samples(sc, truth, obstacles, np.random.default_rng(seeds["samples"]))
     model, fit_warnings = _fit(sc, params, X, y, obstacles)
     lam, grad = model.connectivity_grid(grid, ch.threshold, return_grad=True)
@@ -261,8 +262,14 @@ def model_options(sc: Scenario, obstacles: Obstacles | None) -> dict[str, Any]:
     obstacles or with ``learning.obstacle_aware = false``)."""
     if obstacles is None or not sc.learning.obstacle_aware:
         return {}
+    return {"obstacles": obstacles, "frequency": radio_frequency(sc)}
+
+
+def radio_frequency(sc: Scenario) -> float:
+    """The carrier frequency (Hz) of the diffraction losses: the radio map's when the true
+    channel is one that states it, else 2.4 GHz."""
     frequency = sc.map_header().frequency if sc.channel.kind == "map" else None
-    return {"obstacles": obstacles, "frequency": float(frequency or 2.4e9)}
+    return float(frequency or 2.4e9)
 
 
 _WORLD_KEYS = ("seed", "workspace", "channel", "obstacles", "learning", "field")
@@ -366,3 +373,16 @@ def set_motion_obstacles(
     config.blocked = free_space_mask(grid, heights, robot_height, footprint)
     config.footprint = float(footprint)
     return config
+
+
+def set_link_obstacles(mission: Any, obstacles: Obstacles, frequency: float = 2.4e9) -> Any:
+    """Robot-robot links among obstacles: from the next step on, the kernel ``Mission``
+    (returned) links two robots with the obstacles on the straight path between their
+    antennas in view (``cpp/include/commfield/links.hpp``): a ``"disk"`` link needs 3-D line
+    of sight, a ``"fading"`` link loses the ITU-R P.526 knife-edge diffraction loss at
+    ``frequency`` (Hz; the loss of :meth:`commfield.Obstacles.geometry_at` with one robot as
+    a base of height 0); ``"always"`` and ``"never"`` are unchanged."""
+    from .obstacles import _METHODS
+
+    mission.set_link_obstacles(obstacles._core, float(frequency), _METHODS["deygout"])
+    return mission

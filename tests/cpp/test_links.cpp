@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <memory>
+
 #include "commfield/links.hpp"
 #include "messages.hpp"
 
@@ -23,6 +25,22 @@ LinkConfig config(const char* kind) {
 Points line() {
   Points p(4, 2);
   p << 0.0, 0.0, 6.0, 0.0, 25.0, 0.0, 31.0, 0.0;
+  return p;
+}
+
+// A wall 8 m tall at x in [10, 11), y in [0, 10) on a 20 m x 20 m grid of 0.5 m cells; the
+// robots' antennas at 1.5 m.
+std::shared_ptr<const Obstacles> wall() {
+  const Grid g(0.0, 0.0, 0.5, 40, 40);
+  GridMap h = GridMap::Zero(40, 40);
+  h.block(20, 0, 2, 20).setConstant(8.0);
+  return std::make_shared<const Obstacles>(g, h, 1.5);
+}
+
+// Robots 0-1 across the wall (6 m apart), 2-3 the same distance apart beside it (y = 15 m).
+Points around_the_wall() {
+  Points p(4, 2);
+  p << 7.1, 4.3, 13.1, 4.3, 7.1, 15.3, 13.1, 15.3;
   return p;
 }
 
@@ -122,4 +140,79 @@ TEST(LinkModel, BadConfigNamesTheField) {
   c.sigma = 1.0;
   c.K = NAN;
   EXPECT_EQ(message(c).rfind("link_K", 0), 0u);
+}
+
+TEST(LinkModel, AmongObstaclesADiskLinkNeedsLineOfSight) {
+  LinkConfig c = config("disk");
+  c.radius = 8.0;
+  LinkModel free_space(c, 4), walls(c, 4);
+  walls.set_obstacles(wall(), Radio{});
+  EXPECT_EQ(walls.obstacles()->grid().nx(), 40);
+  const Points p = around_the_wall();
+  Rng rng(5), copy(5);
+  free_space.draw(p, rng);
+  walls.draw(p, rng);
+  EXPECT_EQ(rng.state(), copy.state());  // no random numbers
+  EXPECT_TRUE(symmetric_with_self_links(walls));
+  EXPECT_TRUE(free_space.linked(0, 1));
+  EXPECT_FALSE(walls.linked(0, 1));  // across the wall
+  EXPECT_TRUE(walls.linked(2, 3));   // beside it, the same distance
+  EXPECT_FALSE(walls.linked(0, 2));  // 11 m: beyond the radius either way
+  EXPECT_FALSE(free_space.linked(0, 2));
+}
+
+TEST(LinkModel, AmongObstaclesAFadingLinkLosesTheDiffractionLoss) {
+  LinkConfig c = config("fading");
+  c.K = 60.0;
+  c.n = 2.0;
+  c.sigma = 4.0;
+  c.threshold = 30.0;
+  const std::shared_ptr<const Obstacles> obs = wall();
+  const Radio radio{};
+  LinkModel free_space(c, 4), walls(c, 4);
+  walls.set_obstacles(obs, radio);
+  const Points p = around_the_wall();
+  // The loss across the wall is large; beside it there is none; it is the same both ways
+  // and the path's loss with robot a as a base of height 0.
+  const double loss = obs->between(p(0, 0), p(0, 1), p(1, 0), p(1, 1), radio).diffraction_db;
+  EXPECT_GT(loss, 20.0);
+  EXPECT_NEAR(obs->between(p(1, 0), p(1, 1), p(0, 0), p(0, 1), radio).diffraction_db, loss,
+              1e-9 * loss);
+  EXPECT_EQ(obs->path(Base{p(0, 0), p(0, 1), 0.0}, p(1, 0), p(1, 1), radio).diffraction_db, loss);
+  EXPECT_EQ(obs->between(p(2, 0), p(2, 1), p(3, 0), p(3, 1), radio).diffraction_db, 0.0);
+  EXPECT_FALSE(obs->between(p(0, 0), p(0, 1), p(1, 0), p(1, 1), radio, false).los);
+  // Over many steps: the same draws as in free space, pairs in order; every link is the
+  // free-space gain minus the pair's loss against the threshold.
+  Rng a(11), b(11), ref(11);
+  int n_free = 0, n_walls = 0;
+  for (int step = 0; step < 400; ++step) {
+    free_space.draw(p, a);
+    walls.draw(p, b);
+    EXPECT_TRUE(symmetric_with_self_links(walls));
+    for (int i = 0; i < 4; ++i)
+      for (int j = i + 1; j < 4; ++j) {
+        const double d = std::hypot(p(i, 0) - p(j, 0), p(i, 1) - p(j, 1));
+        const double l = obs->between(p(i, 0), p(i, 1), p(j, 0), p(j, 1), radio).diffraction_db;
+        const double gain = c.K - 10.0 * c.n * std::log10(d) + c.sigma * ref.normal();
+        EXPECT_EQ(free_space.linked(i, j), gain >= c.threshold);
+        EXPECT_EQ(walls.linked(i, j), gain - l >= c.threshold);
+      }
+    n_free += free_space.linked(0, 1);
+    n_walls += walls.linked(0, 1);
+  }
+  EXPECT_EQ(a.state(), ref.state());
+  EXPECT_EQ(b.state(), ref.state());
+  EXPECT_GT(n_free, 350);  // 6 m in free space: linked nearly always (mean gain 44 dB)
+  EXPECT_LT(n_walls, 50);  // across the wall: rarely
+}
+
+TEST(LinkModel, SetObstaclesChecksItsArguments) {
+  LinkModel l(config("fading"), 2);
+  EXPECT_THROW(l.set_obstacles(nullptr, Radio{}), std::invalid_argument);
+  Radio bad;
+  bad.frequency = -1.0;
+  EXPECT_THROW(l.set_obstacles(wall(), bad), std::invalid_argument);
+  EXPECT_EQ(l.obstacles(), nullptr);
+  const auto obs = wall();
+  EXPECT_THROW(obs->between(-1.0, 3.0, 5.0, 5.0, Radio{}), std::invalid_argument);
 }

@@ -256,3 +256,117 @@ def test_oracle_is_connected_at_least_as_much_as_aware(paper_worlds):
         aware.append(np.mean(run(sc, strategy="aware", world=world).metrics()["connected_share"]))
     assert np.mean(oracle) >= np.mean(aware), (oracle, aware)
     assert min(o - a for o, a in zip(oracle, aware)) > -0.02, (oracle, aware)
+
+
+def test_random_waypoint_without_obstacles_draws_plain_uniform_points(small_runs):
+    """Without obstacles the waypoints are the uniform draws of the strategy's seed child,
+    x then y, in the order the robots need them (as before obstacles existed)."""
+    sc, world, _ = small_runs
+    planner = RandomWaypoint()
+    run(sc.replace(strategy="random_waypoint"), strategy=planner, world=world)
+    assert planner.cells is None
+    rng = np.random.default_rng(np.random.SeedSequence(sc.seed, spawn_key=(4,)))
+    x0, x1, y0, y1 = world.grid.extent
+    first = [(rng.uniform(x0, x1), rng.uniform(y0, y1)) for _ in range(2)]
+    assert [planner.waypoints[k][0] for k in range(2)] == first
+    assert sum(len(w) for w in planner.waypoints) > 2
+
+
+# A maze of 5 m walls 1 m thick on 40 m x 30 m: three walls across x with a gap alternately
+# at the top and the bottom, and a closed courtyard whose inside no robot can reach.
+MAZE_WALLS = [
+    [8.0, 0.0, 9.0, 24.0],
+    [16.0, 6.0, 17.0, 30.0],
+    [24.0, 0.0, 25.0, 24.0],
+    [30.0, 10.0, 38.0, 11.0],
+    [30.0, 19.0, 38.0, 20.0],
+    [30.0, 10.0, 31.0, 20.0],
+    [37.0, 10.0, 38.0, 20.0],
+]
+
+
+@needs_kernel
+def test_random_waypoint_among_buildings_keeps_to_reachable_free_cells():
+    """On a maze: every waypoint lies in a free cell its robot can reach (4-connected
+    components of the free cells by scipy.ndimage, which the kernel's 8-connected moves
+    without corner cutting equal), none in the closed courtyard, no position ever in a
+    blocked cell, the robots go around walls to their waypoints, and the draws are uniform
+    over the reachable free cells."""
+    from scipy import ndimage
+    from scipy.stats import chisquare
+
+    from commfield import paths
+
+    footprint = 0.3
+    sc = Scenario.paper().replace(
+        **{
+            "workspace.size": [40.0, 30.0],
+            "channel.base": [3.0, 3.0],
+            "channel.beta": 15.0,
+            "obstacles.shapes": [{"rect": r, "height": 5.0} for r in MAZE_WALLS],
+            "learning.obstacle_aware": False,
+            "learning.sample_fraction": 0.01,
+            "robots.start": [[2.0, 27.0], [20.0, 15.0]],
+            "robots.footprint": footprint,
+            "controller.kappa1": 1.0,
+            "run.T": 200.0,
+            "strategy": "random_waypoint",
+        }
+    )
+    planner = RandomWaypoint()
+    r = run(sc, strategy=planner)
+    grid = cf.Grid(size=sc.workspace.size, cell=sc.workspace.cell)
+    heights = np.asarray(r.dataset["obstacle_height"].values)
+    # The blocked cells, independently: walls dilated by the footprint (0.3 m reaches the
+    # four side neighbours' squares, 0.25 m away, not the diagonal ones, 0.35 m away).
+    blocked = ndimage.binary_dilation(heights > 0, structure=ndimage.generate_binary_structure(2, 1))
+    assert np.array_equal(blocked, paths.free_space_mask(grid, heights, 0.0, footprint))
+    labels, _ = ndimage.label(~blocked)  # 4-connected
+    starts = grid.cell_of(np.asarray(sc.robots.start))
+    courtyard = grid.cell_of(np.array([[34.0, 15.0]]))[0]
+    assert not blocked[courtyard[0], courtyard[1]]
+    for k in range(2):
+        reach = labels == labels[starts[k, 0], starts[k, 1]]
+        assert not reach[courtyard[0], courtyard[1]]
+        assert np.array_equal(np.flatnonzero(reach), planner.cells[k])
+        w = np.asarray(planner.waypoints[k])
+        assert len(w) >= 4 and planner.n_arrivals[k] >= 3, (len(w), planner.n_arrivals[k])
+        ij = grid.cell_of(w)
+        assert reach[ij[:, 0], ij[:, 1]].all()
+        assert grid.contains(w).all()
+    pos = np.asarray(r.dataset["position"].values)
+    ij = grid.cell_of(pos.reshape(-1, 2))
+    assert not blocked[ij[:, 0], ij[:, 1]].any()
+    # Around the walls: some leg's shortest free path is much longer than the straight line,
+    # and the robot took about that long to drive it (speed limit kappa1).
+    detours = []
+    for k in range(2):
+        w = np.asarray(planner.waypoints[k])
+        for a, b in zip(w[:-1], w[1:]):
+            ca, cb = grid.cell_of(np.array([a, b]))
+            _, length = paths.shortest_path(grid, blocked, tuple(ca), tuple(cb))
+            detours.append(length / max(np.hypot(*(b - a)), 1e-9))
+    assert max(detours) > 1.5, detours
+    # Uniform over the reachable free cells: counts per 4 m band of x (robot 1's draws, many
+    # more of them, from the same generator) against the bands' shares of reachable cells.
+    k = 1
+    reach = labels == labels[starts[k, 0], starts[k, 1]]
+    for _ in range(20000):
+        planner._draw(_Ctx(grid), k)
+    w = np.asarray(planner.waypoints[k])
+    band = np.minimum((w[:, 0] // 4.0).astype(int), 9)
+    counts = np.bincount(band, minlength=10)
+    cells_per_band = np.bincount(
+        np.minimum((grid.centers()[..., 0][reach] // 4.0).astype(int), 9), minlength=10
+    )
+    present = cells_per_band > 0
+    assert (counts[~present] == 0).all()
+    expect = cells_per_band[present] / cells_per_band.sum() * counts.sum()
+    assert chisquare(counts[present], expect).pvalue > 1e-3
+
+
+class _Ctx:
+    """What RandomWaypoint._draw reads of a context: the grid."""
+
+    def __init__(self, grid):
+        self.grid = grid

@@ -3,10 +3,24 @@
 /// local assessment (Eq. 10) takes the observations of the robots linked to it and its SNR
 /// memory (measurements.hpp) their measurements. Always, never, within a disk, or over a
 /// fading channel with a fresh draw per pair and step.
+///
+/// Among obstacles (set_obstacles) the links see the buildings with the geometry of the
+/// channel's (obstacles.hpp), on the straight path between the two robots' antennas (both
+/// antenna_height above the ground):
+///   disk    linked iff d <= radius and the path has 3-D line of sight;
+///   fading  the knife-edge diffraction loss L of ITU-R P.526 over the profile between the
+///           robots (the channel's diffraction_db covariate, same radio) is subtracted:
+///           linked iff K - 10 n log10 d - L + N(0, sigma^2) >= threshold;
+///   always, never: unchanged (an idealisation either way).
+/// The geometry is computed only for pairs it can unlink (d within the radius; a free-space
+/// gain plus the draw above the threshold), after the draw, so the draws and every link of
+/// the free-space model are unchanged where no obstacle lies between the robots.
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "commfield/obstacles.hpp"
 #include "commfield/random.hpp"
 #include "commfield/types.hpp"
 
@@ -42,6 +56,12 @@ class LinkModel {
   /// @brief The links of robots at `positions` (N, 2) for one step. Fading draws one
   /// rng.normal() per pair a < b, pairs in order (a, then b); the other kinds draw nothing.
   void draw(const Points& positions, Rng& rng);
+  /// @brief From now on the links see these obstacles (see the file comment); the radio sets
+  /// the diffraction loss of fading links. Throws std::invalid_argument for a null map or a
+  /// bad radio.
+  void set_obstacles(std::shared_ptr<const Obstacles> obstacles, const Radio& radio);
+  /// @brief The obstacles the links see (null: free space).
+  const Obstacles* obstacles() const { return obstacles_.get(); }
   /// @brief Whether robots a and b are linked (a == b: always).
   bool linked(int a, int b) const { return links_[index(a, b)] != 0; }
   int n_robots() const { return n_; }
@@ -56,6 +76,8 @@ class LinkModel {
   LinkConfig cfg_;
   Kind kind_;
   int n_;
+  std::shared_ptr<const Obstacles> obstacles_;
+  Radio radio_;
   std::vector<std::uint8_t> links_;  // row-major N x N
 };
 

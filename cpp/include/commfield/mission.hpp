@@ -15,6 +15,7 @@
 #include "commfield/grid.hpp"
 #include "commfield/links.hpp"
 #include "commfield/measurements.hpp"
+#include "commfield/obstacles.hpp"
 #include "commfield/paths.hpp"
 #include "commfield/random.hpp"
 #include "commfield/sensing.hpp"
@@ -175,6 +176,14 @@ class Mission {
   /// evaluated at the robot's exact position each step. The destination search keeps the
   /// map of set_connectivity. Throws std::invalid_argument for a null source.
   void set_connectivity_source(std::shared_ptr<const ConnectivitySource> source, int robot = -1);
+  /// @brief The robot-robot links see these obstacles from the next step on (links.hpp):
+  /// disk links need 3-D line of sight, fading links lose the knife-edge diffraction loss
+  /// (the radio's) over the path between the two robots. Without this call the links are
+  /// those of free space. Throws std::invalid_argument unless the map lies on the mission's
+  /// grid.
+  void set_link_obstacles(const Obstacles& obstacles, const Radio& radio);
+  /// @brief The links of the last step (before the first: those of the constructor).
+  const LinkModel& links() const { return links_; }
   /// @brief How robot k's controller evaluates lambda_bar now.
   LambdaEval lambda_eval(int k) const;
   /// @brief Positions (N, 2) inside the workspace (and in free cells), modes (N) in 0..3,

@@ -156,6 +156,14 @@ class Obstacles {
   /// @brief path() to every cell centre, entry flat(i, j) (OpenMP over cells).
   GeometryArrays map(const Base& base, const Radio& radio) const;
 
+  /// @brief Geometry of the path between two robots' antennas at (ax, ay) and (bx, by), both
+  /// antenna_height above the ground (the walk of path() with the first robot as a base of
+  /// height 0), for the robot-robot links. With `diffraction` false only los,
+  /// obstructed_length and crossings are computed (diffraction_db = 0). Symmetric in the two
+  /// ends up to rounding. Throws std::invalid_argument for a point outside the workspace.
+  PathGeometry between(double ax, double ay, double bx, double by, const Radio& radio,
+                       bool diffraction = true) const;
+
   /// @brief The diffraction profile of the path (the samples path() uses), for inspection
   /// and tests: heights after the near-antenna taper.
   std::vector<ProfilePoint> profile(const Base& base, double x, double y) const;
