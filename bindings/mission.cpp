@@ -248,7 +248,7 @@ void register_mission(py::module_& m) {
             self.set_link_obstacles(obstacles, radio);
           },
           py::arg("obstacles"), py::arg("frequency") = 2.4e9,
-          py::arg("method") = EdgeMethod::deygout,
+          py::arg_v("method", EdgeMethod::deygout, "EdgeMethod.deygout"),
           "The robot-robot links see these obstacles (a _core.Obstacles on the mission's grid) "
           "from the next step on: disk links need line of sight, fading links lose the "
           "knife-edge diffraction loss at this frequency (Hz) over the path between the robots")

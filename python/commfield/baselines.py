@@ -333,9 +333,7 @@ def _reachable_cells(ctx: Context) -> list[NDArray[np.bool_]] | None:
     blocked = np.asarray(mask, dtype=bool)
     starts = np.asarray(ctx.scenario.robots.start, dtype=np.float64).reshape(-1, 2)
     ij = ctx.grid.cell_of(starts)
-    return [
-        np.isfinite(distance_field(ctx.grid, blocked, (int(i), int(j)))[0]) for i, j in ij
-    ]
+    return [np.isfinite(distance_field(ctx.grid, blocked, (int(i), int(j)))[0]) for i, j in ij]
 
 
 def _reachable_routes(ctx: Context, routes: list[NDArray[np.float64]]) -> list[NDArray[np.float64]]:

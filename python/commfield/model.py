@@ -223,7 +223,7 @@ class ChannelModel:
     (zeta2, beta, omega2) only; the prediction plugs the fitted theta in (Eq. 4: the
     variance does not depend on the trend). The gradients of the mean are analytic except
     for ``diffraction_db`` and ``obstructed_length``, which are central differences with a
-    step of 1e-4 cells (both come from a walk over the cell lattice and are only piecewise
+    step of 1e-5 cells (both come from a walk over the cell lattice and are only piecewise
     smooth); ``nlos`` and ``crossings`` are piecewise constant, their gradient is 0 (it does
     not exist on a LOS/NLOS boundary, where the mean jumps). A covariate that is constant
     over the samples (``nlos`` with every sample in line of sight) makes the fit a

@@ -4,6 +4,7 @@ its connectivity against the learned-channel strategy."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -319,7 +320,9 @@ def test_random_waypoint_among_buildings_keeps_to_reachable_free_cells():
     heights = np.asarray(r.dataset["obstacle_height"].values)
     # The blocked cells, independently: walls dilated by the footprint (0.3 m reaches the
     # four side neighbours' squares, 0.25 m away, not the diagonal ones, 0.35 m away).
-    blocked = ndimage.binary_dilation(heights > 0, structure=ndimage.generate_binary_structure(2, 1))
+    blocked = ndimage.binary_dilation(
+        heights > 0, structure=ndimage.generate_binary_structure(2, 1)
+    )
     assert np.array_equal(blocked, paths.free_space_mask(grid, heights, 0.0, footprint))
     labels, _ = ndimage.label(~blocked)  # 4-connected
     starts = grid.cell_of(np.asarray(sc.robots.start))
@@ -342,7 +345,7 @@ def test_random_waypoint_among_buildings_keeps_to_reachable_free_cells():
     detours = []
     for k in range(2):
         w = np.asarray(planner.waypoints[k])
-        for a, b in zip(w[:-1], w[1:]):
+        for a, b in itertools.pairwise(w):
             ca, cb = grid.cell_of(np.array([a, b]))
             _, length = paths.shortest_path(grid, blocked, tuple(ca), tuple(cb))
             detours.append(length / max(np.hypot(*(b - a)), 1e-9))

@@ -6,11 +6,27 @@
   in free space, for the dense and the local kriging predictors.
 * The interpolated maps agree with the exact values at cell centres (to rounding); between
   them the interpolation error falls as h^2.
+* Next to a wall the same holds to 1e-6 with an obstacle-aware model
+  (``ChannelModel(obstacles=...)``: the NLOS intercept, the knife-edge diffraction loss
+  and the obstructed length as trend covariates) and occluded sensing (the wall's cells
+  blocked, ``sensing.occlusion``), at points 0.05-0.3 m from the wall's faces and corners
+  (within the city scenario's 0.3 m footprint of an obstacle edge): in its shadow (NLOS,
+  ~43 dB of diffraction), in line of sight beside its corner where the path grazes it
+  (4-22 dB of diffraction) and in front of its lit face (none).
+  J is continuous only where the line-of-sight indicator (the ``nlos`` covariate jumps)
+  and the visible cells of the occluded disk do not change, and smooth away from the
+  half-cell lattice lines where the diffraction profile gains a point (a kink): every
+  checked point is at least 0.03 m from a line-of-sight change (bisection on 72 rays;
+  the NLOS points none within 0.3 m; 3e3 times the difference step), 0.01 m from the
+  lattice, and sees the same cells from every point of the difference stencil.
+  The covariates' gradients are central differences of step 1e-5 cells (trend.hpp; with
+  1e-4 cells f was off by 1.4e-6 where the path grazes the corner and the loss rises
+  ~600 dB/m). There the reference needs care too: a plain central difference of J with
+  step 1e-5 m is off by 3e-6, so the reference is its Richardson extrapolation from steps
+  1e-5 and 5e-6 m (error O(e^4)); f agrees with it to 1.4e-8 at the worst point and to
+  3e-10 in the shadow.
 * The scenario key ``controller.lambda_eval`` reaches the kernel (each robot's own model,
   online learning's latest), and bad input is a ValueError / TypeError naming it.
-
-The case next to a wall needs obstacle-aware learning (a trend continuous across walls)
-and is not covered here yet.
 """
 
 from __future__ import annotations
@@ -84,6 +100,11 @@ def _mission(n_robots: int = 2, cell: float = 0.5, side: float = 40.0) -> Any:
     return core.Mission(grid, c)
 
 
+def _central(J: Any, xi: np.ndarray, e: float) -> np.ndarray:
+    """The central-difference gradient of J at xi, step e (m)."""
+    return np.array([(J(xi + d) - J(xi - d)) / (2 * e) for d in np.eye(2) * e])
+
+
 def _structured(m: Any) -> None:
     """Give robot 0's assessment some structure near the checked points."""
     z = np.zeros((2, 2))
@@ -112,12 +133,7 @@ def test_exact_f_is_the_finite_difference_gradient_of_J(solver: str, k: int) -> 
     for xi in CHECKED:
         m.set_robots(np.array([xi, [35.0, 35.0]]), np.zeros(2, dtype=np.int32), np.zeros((2, 2)))
         f = np.asarray(m.control(0))
-        fd = np.array(
-            [
-                (J(xi + [e, 0.0]) - J(xi - [e, 0.0])) / (2 * e),
-                (J(xi + [0.0, e]) - J(xi - [0.0, e])) / (2 * e),
-            ]
-        )
+        fd = _central(J, xi, e)
         lam, grad = model.connectivity(xi[None, :], THRESHOLD, return_grad=True)
         A, B = m.controller_terms(0, xi)
         assert np.linalg.norm(f) > 1e-2
@@ -125,6 +141,173 @@ def test_exact_f_is_the_finite_difference_gradient_of_J(solver: str, k: int) -> 
         assert np.linalg.norm(f - fd) < 1e-6 * np.linalg.norm(f), (xi, f, fd)
         share.append(np.linalg.norm(grad[0]) * A / np.linalg.norm(f))
     # Each term of Eq. (9) leads somewhere: the check sees the gradient of lambda-bar too.
+    assert min(share) < 0.1 and max(share) > 0.9, share
+
+
+# --- next to a wall ---------------------------------------------------------------------------
+
+WALL = (40, 44, 28, 52)  # cells i in [40, 44), j in [28, 52): x in [20, 22), y in [14, 26)
+WALL_KINDS = ("nlos", "diffraction_db", "obstructed_length")
+WALL_TREND = (-3.0, -0.8, -0.5)
+# (point, threshold offset in predicted std): in the wall's shadow (NLOS) 0.05-0.27 m behind
+# its far face, 0.2 m beyond its far end, and in line of sight 0.05-0.2 m from its corners
+# (the path grazes the wall: diffraction > 0) and 0.15-0.2 m in front of its lit face.
+WALL_CHECKED = [
+    ((22.1, 18.3), 0.0),
+    ((22.23, 21.7), -1.0),
+    ((22.05, 15.2), 1.0),
+    ((22.27, 19.93), 0.5),
+    ((21.3, 26.2), -0.5),
+    ((22.2, 25.9), 0.0),
+    ((22.12, 13.99), 0.0),
+    ((22.29, 14.04), -1.0),
+    ((22.22, 14.03), 0.5),
+    ((19.9, 26.2), 0.5),
+    ((19.8, 17.6), 0.0),
+    ((19.85, 22.65), -0.5),
+]
+
+
+def _wall_obstacles() -> cf.Obstacles:
+    grid = cf.Grid(size=(40.0, 40.0), cell=0.5)
+    h = np.zeros(grid.shape)
+    i0, i1, j0, j1 = WALL
+    h[i0:i1, j0:j1] = 8.0
+    return cf.Obstacles(grid, h, antenna_height=1.5)
+
+
+WALL_OBS = _wall_obstacles()
+
+
+def _wall_model(solver: str, k: int) -> ChannelModel:
+    """An obstacle-aware model on 80 free samples of a synthetic channel with the wall's
+    trend (NLOS intercept, diffraction loss, obstructed length), none within 1 m of a
+    checked point (the kriging mean has a cusp at each sample)."""
+    rng = np.random.default_rng(3)
+    X = rng.uniform(0.2, 39.8, size=(400, 2))
+    ij = WALL_OBS.grid.cell_of(X)
+    checked = np.array([p for p, _ in WALL_CHECKED])
+    far = np.linalg.norm(X[:, None] - checked[None], axis=2).min(axis=1) > 1.0
+    X = X[WALL_OBS.free[ij[:, 0], ij[:, 1]] & far][:80]
+    assert len(X) == 80
+    g = WALL_OBS.geometry_at(X, BASE, 0.5, 2.4e9)
+    r = np.hypot(X[:, 0] - BASE[0], X[:, 1] - BASE[1])
+    cov = np.column_stack([~g.los, g.diffraction_db, g.obstructed_length])
+    y = (
+        60.0
+        - 20.0 * np.log10(np.hypot(r, 0.5))
+        + cov @ np.array(WALL_TREND)
+        + 2.0 * np.sin(X[:, 0] / 7.0) * np.cos(X[:, 1] / 9.0)
+    )
+    params = ChannelParams(60.0, 2.0, 20.0, 50.0, 0.0, trend=WALL_TREND)
+    return ChannelModel.from_params(
+        params,
+        X,
+        y,
+        BASE,
+        0.5,
+        solver=solver,
+        k_neighbors=k,  # type: ignore[arg-type]
+        obstacles=WALL_OBS,
+        covariates=WALL_KINDS,
+    )
+
+
+def _wall_mission() -> Any:
+    """The kernel with the wall's cells blocked and occluding the sensing disks."""
+    m = _mission()
+    c = m.config
+    c.blocked = WALL_OBS.heights > 0
+    c.occlusion = True
+    return core.Mission(core.Grid(0.0, 0.0, 0.5, 80, 80), c)
+
+
+def _structured_near_the_wall(m: Any) -> None:
+    z = np.zeros((2, 2))
+    for xy, steps in (((23.6, 18.0), 40), ((23.0, 23.5), 25), ((18.6, 21.0), 15)):
+        m.set_robots(np.array([xy, [35.0, 35.0]]), np.zeros(2, dtype=np.int32), z)
+        m.advance(steps)
+
+
+def _los_distance(xi: np.ndarray, r_max: float = 0.3) -> float:
+    """Distance from xi to the nearest change of line of sight from the base, along 72 rays
+    (bisection to 1e-7 m; r_max if none within it)."""
+    los0 = WALL_OBS.geometry_at(xi[None], BASE, 0.5, 2.4e9).los[0]
+    best = r_max
+    for a in np.linspace(0.0, 2 * np.pi, 72, endpoint=False):
+        u = np.array([np.cos(a), np.sin(a)])
+        r = np.linspace(0.0, r_max, 301)[1:]
+        los = WALL_OBS.geometry_at(xi + r[:, None] * u, BASE, 0.5, 2.4e9).los
+        if (los == los0).all():
+            continue
+        lo, hi = 0.0, float(r[np.argmax(los != los0)])
+        while hi - lo > 1e-7:
+            mid = 0.5 * (lo + hi)
+            same = WALL_OBS.geometry_at((xi + mid * u)[None], BASE, 0.5, 2.4e9).los[0] == los0
+            lo, hi = (mid, hi) if same else (lo, mid)
+        best = min(best, lo)
+    return best
+
+
+def _seen(xi: np.ndarray) -> np.ndarray:
+    """The cells of the sensing disk (d_max = 5 m) that xi sees past the blocked wall."""
+    from commfield.paths import segment_free
+
+    grid = WALL_OBS.grid
+    c = grid.centers().reshape(-1, 2)
+    near = c[np.hypot(*(c - xi).T) < 5.0]
+    blocked = WALL_OBS.heights > 0
+    return np.array([segment_free(grid, blocked, xi, q) for q in near])
+
+
+def test_the_wall_points_are_where_j_is_smooth() -> None:
+    """Each checked point is next to the wall (0.05-0.3 m from a face or corner), at least
+    0.03 m from a change of line of sight, 0.01 m from the half-cell lattice and sees the
+    same cells from every point of the difference stencil; both sides of the wall and both
+    NLOS and LOS-with-diffraction points are checked."""
+    x0, x1, y0, y1 = 20.0, 22.0, 14.0, 26.0
+    e = 1e-5
+    g = WALL_OBS.geometry_at(np.array([p for p, _ in WALL_CHECKED]), BASE, 0.5, 2.4e9)
+    assert (~g.los).sum() >= 5 and (g.los & (g.diffraction_db > 0.5)).sum() >= 3
+    assert (g.los & (g.diffraction_db == 0.0)).sum() >= 1
+    for xy, _ in WALL_CHECKED:
+        xi = np.array(xy)
+        d_wall = np.hypot(max(x0 - xi[0], 0.0, xi[0] - x1), max(y0 - xi[1], 0.0, xi[1] - y1))
+        assert 0.04 < d_wall <= 0.3, (xy, d_wall)
+        assert _los_distance(xi) >= 0.03, xy
+        lattice = np.abs(xi / 0.25 - np.round(xi / 0.25)) * 0.25
+        assert lattice.min() >= 0.0099, (xy, lattice)
+        seen = _seen(xi)
+        for d in ([e, 0.0], [-e, 0.0], [0.0, e], [0.0, -e]):
+            assert np.array_equal(_seen(xi + d), seen), (xy, d)
+
+
+@pytest.mark.parametrize(("solver", "k"), [("dense", 80), ("local", 80), ("local", 16)])
+def test_exact_f_next_to_a_wall_is_the_finite_difference_gradient_of_J(solver: str, k: int) -> None:
+    model = _wall_model(solver, k)
+    mean, std = model.predict(np.array([p for p, _ in WALL_CHECKED]), return_std=True)
+    e = 1e-5
+    share = []
+    for n, (xy, offset) in enumerate(WALL_CHECKED):
+        xi = np.array(xy)
+        threshold = float(mean[n] + offset * std[n])  # lambda-bar in [0.16, 0.84]
+        m = _wall_mission()
+        m.set_connectivity_model(model, threshold)
+        _structured_near_the_wall(m)
+
+        def J(q: np.ndarray, m: Any = m, th: float = threshold) -> float:
+            return float(model.connectivity(q[None, :], th)[0]) * float(m.controller_terms(0, q)[0])
+
+        m.set_robots(np.array([xi, [35.0, 35.0]]), np.zeros(2, dtype=np.int32), np.zeros((2, 2)))
+        f = np.asarray(m.control(0))
+        fd = (4.0 * _central(J, xi, e / 2) - _central(J, xi, e)) / 3.0  # Richardson
+        lam, grad = model.connectivity(xi[None, :], threshold, return_grad=True)
+        A, B = m.controller_terms(0, xi)
+        assert np.linalg.norm(f) > 1e-2
+        np.testing.assert_allclose(f, grad[0] * A + lam[0] * np.asarray(B), rtol=1e-12, atol=0)
+        err = float(np.linalg.norm(f - fd) / np.linalg.norm(f))
+        assert err < 1e-6, (xy, f, fd, err)
+        share.append(np.linalg.norm(grad[0]) * A / np.linalg.norm(f))
     assert min(share) < 0.1 and max(share) > 0.9, share
 
 
@@ -147,12 +330,7 @@ def test_interpolated_f_is_not_the_gradient_of_J() -> None:
                 m.controller_terms(0, q)[0]
             )
 
-        fd = np.array(
-            [
-                (J(xi + [e, 0.0]) - J(xi - [e, 0.0])) / (2 * e),
-                (J(xi + [0.0, e]) - J(xi - [0.0, e])) / (2 * e),
-            ]
-        )
+        fd = _central(J, xi, e)
         worst = max(worst, float(np.linalg.norm(f - fd) / np.linalg.norm(f)))
     assert worst > 1e-5
 

@@ -20,8 +20,12 @@
 /// lattice: piecewise smooth, with kinks where the walk gains or loses a lattice crossing or
 /// the principal edge changes, so their gradients are central differences with the step
 /// kFdStepCells * cell (one-sided at the workspace's edge). The step is far below the
-/// half-cell spacing of those kinks (a difference straddles one with probability ~4e-4) and
-/// large enough that rounding in the loss (~1e-14 relative) stays below 1e-8 dB/m.
+/// half-cell spacing of those kinks (a difference straddles one with probability ~4e-5).
+/// Its truncation error matters where a path grazes an edge near the robot: there the loss
+/// rises by several dB within a centimetre (|grad| ~ 600 dB/m, third derivative ~2e6 dB/m^3
+/// measured beside a wall's corner on 0.5 m cells), and a step of 1e-4 cells left 1.4e-6 of
+/// the gradient, 1e-5 cells leaves 1.4e-8 (tests/python/test_exact_lambda.py, Eq. 9 next to
+/// a wall). Rounding in the loss (~1e-14 relative, a few 1e-13 dB) stays below 1e-7 dB/m.
 #include <memory>
 #include <string>
 #include <vector>
@@ -59,7 +63,7 @@ std::vector<std::string> covariate_names();
 class ObstacleCovariates : public TrendCovariates {
  public:
   /// @brief Central-difference step of diffraction_db and obstructed_length, in cells.
-  static constexpr double kFdStepCells = 1e-4;
+  static constexpr double kFdStepCells = 1e-5;
 
   /// @brief Throws std::invalid_argument for an unknown, repeated or missing kind, a base
   /// over an obstacle cell (Obstacles::check_base) or a bad radio.
