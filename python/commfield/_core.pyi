@@ -177,7 +177,7 @@ class ObstacleCovariates(TrendCovariates):
     """
     Trend covariates from the path geometry over obstacles
     """
-    fd_step_cells: typing.ClassVar[float] = 0.0001
+    fd_step_cells: typing.ClassVar[float] = 1e-05
     def __init__(self, obstacles: Obstacles, base: Base, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod, kinds: collections.abc.Sequence[str]) -> None:
         ...
 class Kriging:
@@ -945,6 +945,10 @@ class Mission:
         """
         How robot k's controller evaluates lambda_bar now: 'exact' (a channel model at its position) or 'interpolated' (the map of set_connectivity)
         """
+    def links(self) -> numpy.typing.NDArray[numpy.bool]:
+        """
+        (N, N) bool: which robots were linked in the last step (symmetric, diagonal true)
+        """
     def modes(self) -> numpy.typing.NDArray[numpy.int64]:
         ...
     def positions(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]:
@@ -964,6 +968,10 @@ class Mission:
     def set_field(self, s: typing.Any) -> None:
         """
         The true field s(q), (nx, ny)
+        """
+    def set_link_obstacles(self, obstacles: Obstacles, frequency: typing.SupportsFloat | typing.SupportsIndex = 2400000000.0, method: EdgeMethod = ...) -> None:
+        """
+        The robot-robot links see these obstacles (a _core.Obstacles on the mission's grid) from the next step on: disk links need line of sight, fading links lose the knife-edge diffraction loss at this frequency (Hz) over the path between the robots
         """
     def set_robot(self, k: typing.SupportsInt | typing.SupportsIndex, mode: typing.SupportsInt | typing.SupportsIndex, target: typing.Any) -> None:
         """

@@ -163,8 +163,8 @@ WALL_CHECKED = [
     ((22.29, 14.04), -1.0),
     ((22.22, 14.03), 0.5),
     ((19.9, 26.2), 0.5),
-    ((19.8, 17.6), 0.0),
-    ((19.85, 22.65), -0.5),
+    ((19.8, 17.6), -3.0),
+    ((19.85, 22.65), -3.0),
 ]
 
 
@@ -290,7 +290,7 @@ def test_exact_f_next_to_a_wall_is_the_finite_difference_gradient_of_J(solver: s
     share = []
     for n, (xy, offset) in enumerate(WALL_CHECKED):
         xi = np.array(xy)
-        threshold = float(mean[n] + offset * std[n])  # lambda-bar in [0.16, 0.84]
+        threshold = float(mean[n] + offset * std[n])  # lambda-bar 0.16-0.84, or 0.9987
         m = _wall_mission()
         m.set_connectivity_model(model, threshold)
         _structured_near_the_wall(m)
