@@ -207,6 +207,15 @@ void register_mission(py::module_& m) {
           py::arg("snr_db"), py::arg("threshold"),
           "True SNR map (dB), (nx, ny); delivered iff snr_db at the robot's cell >= threshold")
       .def(
+          "set_free_cells",
+          [](Mission& self, const py::object& free) {
+            if (free.is_none()) throw py::value_error("free must be a boolean (nx, ny) array, got None");
+            self.set_free_cells(bool_map(free, self.grid(), "free"));
+          },
+          py::arg("free"),
+          "The free cells (no obstacle), (nx, ny) bool: the history's mean_P_free is the mean "
+          "of P over them from the next recorded row on (NaN before and without this call)")
+      .def(
           "set_connectivity",
           [](Mission& self, const py::object& lam, const py::object& gx, const py::object& gy,
              const std::optional<int>& robot) {
@@ -304,7 +313,7 @@ void register_mission(py::module_& m) {
         const History& h = self.history();
         const auto T = static_cast<py::ssize_t>(h.rows());
         const py::ssize_t N = h.n_robots;
-        py::array_t<double> time(T), pos({T, N, py::ssize_t{2}}), mean_P(T), mean_C(T);
+        py::array_t<double> time(T), pos({T, N, py::ssize_t{2}}), mean_P(T), mean_C(T), mean_F(T);
         py::array_t<std::int64_t> mode({T, N});
         py::array_t<bool> delivered({T, N});
         std::memcpy(time.mutable_data(), h.time.data(), sizeof(double) * h.time.size());
@@ -312,6 +321,8 @@ void register_mission(py::module_& m) {
         std::memcpy(mean_P.mutable_data(), h.mean_P.data(), sizeof(double) * h.mean_P.size());
         std::memcpy(mean_C.mutable_data(), h.mean_P_connected.data(),
                     sizeof(double) * h.mean_P_connected.size());
+        std::memcpy(mean_F.mutable_data(), h.mean_P_free.data(),
+                    sizeof(double) * h.mean_P_free.size());
         auto* mp = mode.mutable_data();
         for (std::size_t k = 0; k < h.mode.size(); ++k) mp[k] = h.mode[k];
         auto* dp = delivered.mutable_data();
@@ -323,9 +334,10 @@ void register_mission(py::module_& m) {
         d["delivered"] = delivered;
         d["mean_P"] = mean_P;
         d["mean_P_connected"] = mean_C;
+        d["mean_P_free"] = mean_F;
         return d;
       }, "time (T,), position (T, N, 2), mode (T, N), delivered (T, N), mean_P (T,), "
-         "mean_P_connected (T,)")
+         "mean_P_connected (T,), mean_P_free (T,; NaN without set_free_cells)")
       .def(
           "controller_terms",
           [](const Mission& self, int k, const py::object& xi) {

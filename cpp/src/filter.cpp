@@ -73,6 +73,16 @@ void FusionFilter::observe(const Disk& disk, double dt, const GridMap& s, Rng& r
   }
   sum_P_ += dsum;
   sum_P_region_ += dsum_region;
+  if (has_free_) {
+    // Its own pass over the disk's changes, so the sums above stay as they were without it.
+    double dsum_free = 0.0;
+    long t = 0;
+    for (const DiskRow& r : disk.rows()) {
+      const double* F = free_.data() + r.i * ny;
+      for (int j = r.j0; j < r.j1; ++j, ++t) dsum_free += F[j] * DP[t];
+    }
+    sum_P_free_ += dsum_free;
+  }
 }
 
 void FusionFilter::set_region(const BoolMapRef& mask) {
@@ -89,6 +99,23 @@ void FusionFilter::set_region(const BoolMapRef& mask) {
       sum_P_region_ += 1.0 / I[q];
     }
   }
+}
+
+void FusionFilter::set_free(const BoolMapRef& mask) {
+  require_grid_shape(mask, grid_, "free mask");
+  free_ = GridMap::Zero(grid_.nx(), grid_.ny());
+  free_size_ = 0;
+  sum_P_free_ = 0.0;
+  double* F = free_.data();
+  const double* I = info_.data();
+  for (long q = 0; q < grid_.size(); ++q) {
+    if (mask.data()[q]) {
+      F[q] = 1.0;
+      ++free_size_;
+      sum_P_free_ += 1.0 / I[q];
+    }
+  }
+  has_free_ = true;
 }
 
 GridMap FusionFilter::P() const { return info_.cwiseInverse(); }

@@ -133,6 +133,12 @@ void Mission::set_snr(const GridMapRef& snr_db, double threshold) {
   truth_.snr_set = true;
 }
 
+void Mission::set_free_cells(const BoolMapRef& free) {
+  require_grid_shape(free, grid_, "free");
+  fusion_.set_free(free);
+  free_set_ = true;
+}
+
 void Mission::set_connectivity(const GridMapRef& lambda_bar, const GridMapRef& grad_x,
                                const GridMapRef& grad_y, int robot) {
   if (robot != -1) check_robot(robot, "set_connectivity");
@@ -436,6 +442,9 @@ void Mission::record() {
                                        ? fusion_.sum_P_region() /
                                              static_cast<double>(fusion_.region_size())
                                        : std::numeric_limits<double>::quiet_NaN());
+  hist_.mean_P_free.push_back(free_set_ && fusion_.free_size() > 0
+                                  ? fusion_.sum_P_free() / static_cast<double>(fusion_.free_size())
+                                  : std::numeric_limits<double>::quiet_NaN());
 }
 
 // 1. Who reaches the fusion center (Eq. 2), and the sensing disks at the held positions.
@@ -636,6 +645,7 @@ void Mission::reserve_history() {
   hist_.delivered.reserve(rows * n);
   hist_.mean_P.reserve(rows);
   hist_.mean_P_connected.reserve(rows);
+  hist_.mean_P_free.reserve(rows);
 }
 
 // stop_when_done: every robot done and stopped.

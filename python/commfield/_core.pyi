@@ -935,7 +935,7 @@ class Mission:
         """
     def history(self) -> dict:
         """
-        time (T,), position (T, N, 2), mode (T, N), delivered (T, N), mean_P (T,), mean_P_connected (T,)
+        time (T,), position (T, N, 2), mode (T, N), delivered (T, N), mean_P (T,), mean_P_connected (T,), mean_P_free (T,; NaN without set_free_cells)
         """
     def lambda_at(self, points: typing.Any, robot: typing.SupportsInt | typing.SupportsIndex = 0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
@@ -964,6 +964,10 @@ class Mission:
     def set_field(self, s: typing.Any) -> None:
         """
         The true field s(q), (nx, ny)
+        """
+    def set_free_cells(self, free: typing.Any) -> None:
+        """
+        The free cells (no obstacle), (nx, ny) bool: the history's mean_P_free is the mean of P over them from the next recorded row on (NaN before and without this call)
         """
     def set_robot(self, k: typing.SupportsInt | typing.SupportsIndex, mode: typing.SupportsInt | typing.SupportsIndex, target: typing.Any) -> None:
         """

@@ -330,7 +330,7 @@ def _reachable_routes(ctx: Context, routes: list[NDArray[np.float64]]) -> list[N
     from .paths import distance_field
 
     blocked = np.asarray(mask, dtype=bool)
-    starts = np.asarray(ctx.scenario.robots.start, dtype=np.float64)
+    starts = ctx.start_positions
     out = []
     for k, r in enumerate(routes):
         start = ctx.grid.cell_of(starts[k : k + 1])[0]
@@ -394,7 +394,7 @@ class Lawnmower(WaypointStrategy):
             else _strip_edges_by_area(region, ctx.grid, n)
         )
         self.strips = [(float(edges[k]), float(edges[k + 1])) for k in range(n)]
-        starts = np.asarray(ctx.scenario.robots.start, dtype=np.float64).reshape(n, 2)
+        starts = ctx.start_positions
         order = np.argsort(starts[:, 0], kind="stable")
         routes: list[NDArray[np.float64]] = [np.empty((0, 2))] * n
         for rank, k in enumerate(order.tolist()):

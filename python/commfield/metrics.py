@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["compute", "format_table", "mode_switches"]
+__all__ = ["compute", "format_table", "free_metrics", "mode_switches"]
 
 
 def _per_robot(a: np.ndarray) -> list[float]:
@@ -55,6 +55,9 @@ def compute(ds: Any) -> dict[str, Any]:
     - ``lambda_agreement``: per robot, the share of cells where its channel model's
       lambda-bar at T (its last online update, else the initial map) predicts the true
       connectivity (lambda-bar >= 0.5 iff in C).
+
+    A run with obstacles (``obstacle_height`` in the Dataset) adds the per-cell metrics over
+    the free cells W_free (``obstacle_height == 0``; :func:`free_metrics`).
     """
     conn = np.asarray(ds["connected"].transpose("time", "robot").values).astype(bool)
     mode = np.asarray(ds["mode"].transpose("time", "robot").values).astype(np.int64)
@@ -96,7 +99,81 @@ def compute(ds: Any) -> dict[str, Any]:
         "mean_P_connected_T": float(np.asarray(ds["mean_P_connected"].values)[-1]),
         "lambda_agreement": [float(np.mean((lam >= 0.5) == C)) for lam in _planner_maps(ds, n)],
     }
+    if "obstacle_height" in ds:
+        out.update(free_metrics(ds))
     return out
+
+
+def free_metrics(ds: Any) -> dict[str, Any]:
+    """The per-cell metrics over the free cells W_free (``obstacle_height == 0``) of a run
+    among obstacles (``{}`` without ``obstacle_height``):
+
+    - ``free_share``: |W_free| / |W|;
+    - ``mean_P_free_T``: Pi(T) / |W_free|, the mean of the final P over W_free;
+    - ``mean_P_free_avg``: the time average over [0, T] of Pi(t) / |W_free| (the recorded
+      ``mean_P_free``, trapezoids between the recorded rows, held at its last value from
+      an early end to T): the area under the curve over T, lower when the estimate improves
+      sooner (NaN without ``mean_P_free``);
+    - ``C_share_free``: |C n W_free| / |W_free|;
+    - ``explored_share_free``, ``explored_share_C_free``: share of W_free, of C n W_free,
+      with P < Pbar at T;
+    - ``mean_P_connected_free_T``, ``rmse_C_free``: mean P and RMSE of s_hat over C n W_free;
+    - ``lambda_agreement_free``: per robot, ``lambda_agreement`` over W_free;
+    - ``positions_in_obstacles``: recorded robot positions (rows x robots) in a cell with an
+      obstacle (should be 0: the robots move around them).
+    """
+    if "obstacle_height" not in ds:
+        return {}
+    free = np.asarray(ds["obstacle_height"].transpose("x", "y").values) == 0.0
+    n = int(ds.sizes["robot"])
+    th = float(ds.attrs["threshold"])
+    pbar = float(ds.attrs["Pbar"])
+    P = np.asarray(ds["P"].transpose("x", "y").values)[free]
+    C = (np.asarray(ds["snr_db"].transpose("x", "y").values) >= th)[free]
+    err = (
+        np.asarray(ds["s_hat"].transpose("x", "y").values)
+        - np.asarray(ds["s"].transpose("x", "y").values)
+    )[free]
+    any_c = bool(C.any())
+    return {
+        "free_share": float(free.mean()),
+        "mean_P_free_T": float(P.mean()) if P.size else math.nan,
+        "mean_P_free_avg": _time_average(ds, "mean_P_free"),
+        "C_share_free": float(C.mean()) if P.size else math.nan,
+        "explored_share_free": float(np.mean(P < pbar)) if P.size else math.nan,
+        "explored_share_C_free": float(np.mean(P[C] < pbar)) if any_c else math.nan,
+        "mean_P_connected_free_T": float(P[C].mean()) if any_c else math.nan,
+        "rmse_C_free": float(np.sqrt(np.mean(err[C] ** 2))) if any_c else math.nan,
+        "lambda_agreement_free": [
+            float(np.mean((lam[free] >= 0.5) == C)) for lam in _planner_maps(ds, n)
+        ],
+        "positions_in_obstacles": _positions_in_obstacles(ds, free),
+    }
+
+
+def _time_average(ds: Any, name: str) -> float:
+    """The mean over [0, T] of a recorded series (trapezoids; its last value held to T)."""
+    if name not in ds:
+        return math.nan
+    v = np.asarray(ds[name].values, dtype=np.float64)
+    t = np.asarray(ds["time"].values, dtype=np.float64)
+    T = float(ds.attrs.get("T", t[-1]))
+    if T <= 0.0 or not np.isfinite(v).all():
+        return math.nan
+    if t[-1] < T:
+        t, v = np.append(t, T), np.append(v, v[-1])
+    return float(np.trapezoid(v, t) / T)
+
+
+def _positions_in_obstacles(ds: Any, free: np.ndarray) -> int:
+    """How many recorded (row, robot) positions lie in a cell that is not free."""
+    x = np.asarray(ds["x"].values, dtype=np.float64)
+    y = np.asarray(ds["y"].values, dtype=np.float64)
+    h = float(x[1] - x[0]) if x.size > 1 else float(ds.attrs.get("cell", 1.0))
+    pos = np.asarray(ds["position"].transpose("time", "robot", "xy").values).reshape(-1, 2)
+    i = np.clip(np.floor((pos[:, 0] - (x[0] - h / 2)) / h).astype(np.int64), 0, x.size - 1)
+    j = np.clip(np.floor((pos[:, 1] - (y[0] - h / 2)) / h).astype(np.int64), 0, y.size - 1)
+    return int(np.count_nonzero(~free[i, j]))
 
 
 _LABELS = {
@@ -116,6 +193,16 @@ _LABELS = {
     "mean_P_T": ("Pi(T) / |W|", ""),
     "mean_P_connected_T": ("mean P over C at T", ""),
     "lambda_agreement": ("lambda-bar >= 0.5 agrees with C at T", ""),
+    "free_share": ("free cells |W_free| / |W|", ""),
+    "mean_P_free_T": ("Pi(T) / |W_free|", ""),
+    "mean_P_free_avg": ("time average of Pi(t) / |W_free| over [0, T]", ""),
+    "C_share_free": ("|C n W_free| / |W_free|", ""),
+    "explored_share_free": ("share of W_free explored (P < Pbar)", ""),
+    "explored_share_C_free": ("share of C n W_free explored", ""),
+    "mean_P_connected_free_T": ("mean P over C n W_free at T", ""),
+    "rmse_C_free": ("RMSE of s_hat over C n W_free", ""),
+    "lambda_agreement_free": ("lambda-bar >= 0.5 agrees with C over W_free", ""),
+    "positions_in_obstacles": ("recorded robot positions in obstacles", ""),
 }
 
 

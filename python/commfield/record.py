@@ -16,8 +16,9 @@ P in the field's units squared, have units ``1``. One variable has no single uni
 ``update_params`` holds the five channel parameters (dB, 1, dB^2, m, dB^2), named in its
 ``param_units`` attribute. ``commfield_format_version`` marks a commfield run file.
 
-A run in a real place adds, when it has obstacles, ``obstacle_height`` (m, on ``x``, ``y``)
-and ``line_of_sight`` (a flag: the base antenna sees the cell's antenna), with the
+A run in a real place adds, when it has obstacles, ``obstacle_height`` (m, on ``x``, ``y``),
+``line_of_sight`` (a flag: the base antenna sees the cell's antenna) and ``mean_P_free``
+(on ``time``: Pi(t) / |W_free|, the mean of P over the cells without an obstacle), with the
 attributes ``obstacles_source`` and ``antenna_height``; with ``channel.kind = "map"`` the
 attributes ``channel_kind``, ``channel_map`` (as the scenario names it),
 ``channel_map_path`` (the file read) and ``map_floored_cells`` (cells that took the floor).
@@ -102,6 +103,7 @@ def make_dataset(
         **_history_vars(h),
         **_map_vars(world, mission, sc.n_robots),
         **_obstacle_vars(world),
+        **_free_history_vars(world, h),
         **online_vars,
     }
     coords = _coords(world, np.asarray(h["time"], dtype=np.float64), sc.n_robots, bool(online_vars))
@@ -325,6 +327,24 @@ def _place_attrs(world: World) -> dict[str, Any]:
         attrs["obstacles_source"] = world.obstacles_source
         attrs["antenna_height"] = float(world.obstacles.antenna_height)
     return attrs
+
+
+def _free_history_vars(world: World, h: Any) -> dict[str, _Var]:
+    """``mean_P_free`` on time (Pi(t) / |W_free|, the kernel's sum over the cells without an
+    obstacle) when the world has obstacles."""
+    if world.obstacles is None or "mean_P_free" not in h:
+        return {}
+    return {
+        "mean_P_free": (
+            ("time",),
+            np.asarray(h["mean_P_free"], dtype=np.float64),
+            {
+                "long_name": "Pi(t) / |W_free|: spatial mean of P over the free cells "
+                "(obstacle_height = 0)",
+                "units": VARIANCE_UNITS,
+            },
+        )
+    }
 
 
 def _obstacle_vars(world: World) -> dict[str, _Var]:

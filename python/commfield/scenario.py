@@ -14,7 +14,7 @@ A :class:`Scenario` is a frozen tree of dataclasses, one per TOML section::
     [controller] kappa1, kappa2, rho, eps1, Pbar, varsigma, speed_limit, arrive_tol,
                  switching, wait_distance, wait_check, stall_window, stall_distance,
                  max_wait, lambda_eval, accel_limit
-    [robots]     start, footprint
+    [robots]     start, footprint, start_draw, start_radius
     [field]      kind, seed, n_bumps, amplitude, width_min, width_max, mean, variance,
                  length, path
     [links]      kind, radius, K, n, sigma, threshold
@@ -89,6 +89,11 @@ One root ``seed`` fixes a run bit for bit. :meth:`Scenario.seeds` spawns it with
 2. ``"field"``   - the built-in field s(q) (unless ``field.seed >= 0`` fixes it apart),
 3. ``"mission"`` - the mission kernel's generator: observation noise of the filter and
    the robot-robot link draws (its first 64-bit word is the kernel's seed).
+
+Two more children are not spawned by :meth:`Scenario.seeds` (so that the four above stay
+as they were): ``SeedSequence(seed, spawn_key=(4,))`` is the strategies' (random
+waypoints, :mod:`commfield.baselines`) and ``SeedSequence(seed, spawn_key=(5,))`` draws
+the start cells of ``robots.start_draw = "random"`` (:func:`commfield.world.start_positions`).
 """
 
 from __future__ import annotations
@@ -645,6 +650,26 @@ class RobotsSection(_Section):
         "radius of a robot's body (stored with the scenario for the motion among obstacles)",
         "m",
         ge=0,
+        hidden=True,
+    )
+    start_draw: str = _param(
+        "fixed",
+        "'fixed': the robots start at robots.start; 'random': each seed draws N = "
+        "len(robots.start) distinct start cells (their centres; the listed positions only "
+        "give N) uniformly among the cells a robot may start in: free for its footprint, "
+        "truly connected to the fusion center (SNR >= channel.threshold) and at most "
+        "robots.start_radius along a free path from the free cell nearest the base (seed "
+        "child 5; commfield.world.start_positions)",
+        kind="str",
+        choices=("fixed", "random"),
+        hidden=True,
+    )
+    start_radius: float = _param(
+        25.0,
+        "random starts: the longest free path from the free cell nearest the base (x, y) to "
+        "a start cell",
+        "m",
+        gt=0,
         hidden=True,
     )
 

@@ -36,6 +36,7 @@ from .world import (
     check_world,
     mission_config,
     set_motion_obstacles,
+    start_positions,
     world_key,
 )
 from .world import compiled_kernel as _kernel  # the hook bench/bench_mission.py swaps
@@ -193,6 +194,7 @@ def run(
         world.truth.snr_db,
         sc.channel.threshold,
         [world.model] * sc.n_robots,
+        starts=start_positions(sc, world),
     )
     _place_robots(ctx, planner)
     learner = OnlineLearner(world, mission) if sc.learning.channel_learning == "online" else None
@@ -244,6 +246,9 @@ def _build_mission(sc: Scenario, world: World, strategy: Strategy) -> Any:
     mission = mission_cls(world.grid._core, config)
     mission.set_field(world.field)
     mission.set_snr(world.truth.snr_db, sc.channel.threshold)
+    if world.obstacles is not None:
+        # Pi(t) over the free cells too (the history's mean_P_free; record.py keeps it).
+        mission.set_free_cells(world.obstacles.free)
     return mission
 
 
@@ -252,7 +257,7 @@ def _place_robots(ctx: Context, strategy: Strategy) -> None:
     (mode 1 if none)."""
     sc = ctx.scenario
     first = strategy.setup(ctx)
-    starts = np.array(sc.robots.start, dtype=np.float64).reshape(-1, 2)
+    starts = ctx.start_positions
     modes = np.full(sc.n_robots, int(Mode.GRADIENT), dtype=np.int64)
     targets = starts.copy()
     for d in first or []:

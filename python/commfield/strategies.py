@@ -98,6 +98,9 @@ class Context:
         :meth:`Strategy.on_channel_update`); empty when there is none. With
         ``controller.lambda_eval = "exact"`` the communication-aware planners give it to
         the kernel's controller (``Mission.set_connectivity_model``).
+    starts : ndarray (N, 2), optional
+        Where the robots start (m): :func:`commfield.world.start_positions` in a run; None:
+        ``scenario.robots.start``. Read it through :attr:`start_positions`.
     """
 
     mission: Any
@@ -108,6 +111,14 @@ class Context:
     snr_db: NDArray[np.float64] | None = None
     threshold: float = 0.0
     channel_models: list[Any] = field(default_factory=list)
+    starts: NDArray[np.float64] | None = None
+
+    @property
+    def start_positions(self) -> NDArray[np.float64]:
+        """The robots' start positions ``(N, 2)`` (m)."""
+        if self.starts is not None:
+            return np.asarray(self.starts, dtype=np.float64).reshape(self.n_robots, 2)
+        return np.asarray(self.scenario.robots.start, dtype=np.float64).reshape(self.n_robots, 2)
 
     def connected_now(self) -> NDArray[np.bool_]:
         """Whether each robot's packets reach the fusion center from where it is now (Eq. 2)."""

@@ -16,6 +16,8 @@
 4. the predicted lambda-bar and its gradient at every cell (Eq. 7);
 5. the field s(q) (:func:`commfield.fields.make_field`, child ``"field"``).
 
+:func:`start_positions` gives the robots' starts of a run: ``robots.start``, or cells drawn
+per seed near the base (``robots.start_draw = "random"``).
 :func:`mission_config` maps the scenario onto the compiled kernel's ``MissionConfig``
 (child ``"mission"`` seeds its noise and links). Runs whose scenarios have equal
 :func:`world_key` can share one world (:func:`check_world` says whether they may).
@@ -46,8 +48,14 @@ __all__ = [
     "compiled_kernel",
     "mission_config",
     "set_motion_obstacles",
+    "start_positions",
     "world_key",
 ]
+
+#: The child of the root seed that draws random start cells (``robots.start_draw``):
+#: ``SeedSequence(seed, spawn_key=(5,))``, after the four of :meth:`Scenario.seeds` and the
+#: strategies' (4, :data:`commfield.baselines.STRATEGY_SEED_CHILD`).
+START_SEED_CHILD = 5
 
 
 @dataclass
@@ -170,11 +178,14 @@ def _obstacles(sc: Scenario, grid: Grid, source: str, heights: Any) -> Obstacles
 
 
 def _check_free(sc: Scenario, obstacles: Obstacles) -> None:
-    """The base over a free cell (or outside W), every robot starting in a free cell."""
+    """The base over a free cell (or outside W), every robot starting in a free cell
+    (fixed starts; random ones are drawn among free cells, :func:`start_positions`)."""
     try:
         obstacles.check_base(sc.channel.base)
     except ValueError as err:
         raise ValueError(f"scenario key 'channel.base': {err}") from None
+    if sc.robots.start_draw != "fixed":
+        return
     starts = np.array(sc.robots.start, dtype=np.float64).reshape(-1, 2)
     ij = obstacles.grid.cell_of(starts)
     tops = obstacles.heights[ij[:, 0], ij[:, 1]]
@@ -185,6 +196,56 @@ def _check_free(sc: Scenario, obstacles: Obstacles) -> None:
             f"starts in obstacle cell ({i}, {j}) of height {float(tops[k]):g} m; allowed: a "
             "free cell (height 0)"
         )
+
+
+def start_positions(scenario: Scenario, world: World) -> NDArray[np.float64]:
+    """The robots' start positions ``(N, 2)`` (m) of a run of ``scenario`` in ``world``.
+
+    ``robots.start_draw = "fixed"``: ``robots.start``. ``"random"``: N distinct cells drawn
+    uniformly, without replacement, by ``numpy.random.default_rng(SeedSequence(seed,
+    spawn_key=(5,)))`` (:data:`START_SEED_CHILD`) among the cells where a robot may start:
+
+    - free for the robot's body: not blocked by an obstacle inflated by ``robots.footprint``
+      (:func:`commfield.paths.free_space_mask`, the kernel's ``blocked`` mask);
+    - truly connected: the true SNR at the cell >= ``channel.threshold`` (a team is set
+      down where its packets get through);
+    - reachable along a free path of at most ``robots.start_radius`` from the free cell
+      nearest the base's (x, y) (:func:`commfield.paths.distance_field`), so that every
+      robot starts near the fusion center and in the free space the others can reach.
+
+    A robot starts at its cell's centre. The draw depends on the seed, the true channel and
+    the obstacles only, so the strategies of one seed start at the same cells. Raises
+    ValueError (naming ``robots.start_radius``) when fewer than N cells qualify.
+    """
+    sc = scenario
+    n = sc.n_robots
+    if sc.robots.start_draw == "fixed":
+        return np.array(sc.robots.start, dtype=np.float64).reshape(n, 2)
+    from .paths import distance_field, free_space_mask
+
+    grid = world.grid
+    if world.obstacles is not None:
+        blocked = free_space_mask(grid, world.obstacles.heights, 0.0, sc.robots.footprint)
+    else:
+        blocked = np.zeros(grid.shape, dtype=bool)
+    centres = grid.centers().reshape(grid.shape + (2,))
+    base = np.asarray(sc.channel.base, dtype=np.float64)
+    gap = np.where(blocked, np.inf, np.hypot(*(centres - base).transpose(2, 0, 1)))
+    if not np.isfinite(gap).any():
+        raise ValueError("scenario key 'robots.start_draw' = 'random': every cell is blocked")
+    source = np.unravel_index(int(np.argmin(gap)), grid.shape)
+    dist, _ = distance_field(grid, blocked, (int(source[0]), int(source[1])))
+    ok = (dist <= sc.robots.start_radius) & (world.truth.snr_db >= sc.channel.threshold)
+    cells = np.flatnonzero(ok)
+    if cells.size < n:
+        raise ValueError(
+            f"scenario key 'robots.start_radius' = {sc.robots.start_radius!r}: only "
+            f"{cells.size} free, connected cells lie within it of the base along free paths, "
+            f"{n} robots need as many; allowed: a larger radius"
+        )
+    seq = np.random.SeedSequence(sc.seed, spawn_key=(START_SEED_CHILD,))
+    pick = np.random.default_rng(seq).choice(cells, size=n, replace=False)
+    return np.ascontiguousarray(centres.reshape(-1, 2)[pick])
 
 
 def _samples(

@@ -201,6 +201,51 @@ TEST(FusionFilter, RegionSumTracksTheMask) {
   EXPECT_THROW(FusionFilter(g, 0.0), std::invalid_argument);
 }
 
+TEST(FusionFilter, FreeSumTracksItsMaskAndLeavesTheOtherSumsAsTheyWere) {
+  const Grid g(0.0, 0.0, 0.5, 30, 20);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  FusionFilter with(g, 1.0), without(g, 1.0);
+  BoolMap region(g.nx(), g.ny()), free(g.nx(), g.ny());
+  for (int i = 0; i < g.nx(); ++i)
+    for (int j = 0; j < g.ny(); ++j) {
+      region(i, j) = (i + 2 * j) % 3 == 0;
+      free(i, j) = !(i >= 10 && i < 16 && j >= 4 && j < 12);  // a "building"
+    }
+  with.set_region(region);
+  without.set_region(region);
+  EXPECT_EQ(with.free_size(), g.size());  // not set: every cell
+  Disk disk(g, s);
+  Rng ra(3), rb(3);
+  GridMap truth(g.nx(), g.ny());
+  for (int i = 0; i < g.nx(); ++i)
+    for (int j = 0; j < g.ny(); ++j) truth(i, j) = std::sin(0.3 * i) + 0.1 * j;
+  for (int k = 0; k < 40; ++k) {
+    disk.place(g, 2.0 + 0.2 * k, 3.0 + 0.05 * k);
+    with.observe(disk, 0.1, truth, ra);
+    without.observe(disk, 0.1, truth, rb);
+    if (k == 9) with.set_free(free);  // mid-run: recomputed from scratch
+  }
+  const GridMap P = with.P();
+  double want = 0.0;
+  long count = 0;
+  for (int i = 0; i < g.nx(); ++i)
+    for (int j = 0; j < g.ny(); ++j)
+      if (free(i, j)) {
+        want += P(i, j);
+        ++count;
+      }
+  EXPECT_EQ(with.free_size(), count);
+  EXPECT_LT(count, g.size());
+  EXPECT_LT(want, static_cast<double>(count));  // some free cells were observed
+  EXPECT_NEAR(with.sum_P_free(), want, 1e-12 * want);
+  // The free sum is kept apart: the other sums and the maps are the same bit for bit.
+  EXPECT_EQ(with.sum_P(), without.sum_P());
+  EXPECT_EQ(with.sum_P_region(), without.sum_P_region());
+  EXPECT_TRUE((with.P().array() == without.P().array()).all());
+  EXPECT_EQ(without.sum_P_free(), without.sum_P());
+  EXPECT_THROW(with.set_free(BoolMap::Constant(3, 1, true)), std::invalid_argument);
+}
+
 // The team's deferred assessments against one eager LocalAssessment per robot, observed at
 // receive time: robots wandering (small steps and jumps, disks clipped at the edges), random
 // deliveries and links, reads of a disk (its cells must agree) and of whole maps, batches of

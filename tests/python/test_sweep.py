@@ -713,6 +713,8 @@ def test_paired_stats_drop_missing_pairs():
     assert row["p_wilcoxon"] == pytest.approx(
         stats.wilcoxon(d, zero_method="pratt").pvalue, rel=1e-12
     )
+    assert (row["n_below"], row["n_above"]) == (int((d < 0).sum()), int((d > 0).sum()))
+    assert row["n_below"] + row["n_above"] + row["n_zero"] == 8 and row["n_above"] > 0
 
 
 # -- the README's summary tables -------------------------------------------------------------
@@ -778,3 +780,5 @@ def test_city_comparison_sweep_file():
     city = Scenario.city()
     assert first.channel == city.channel and first.obstacles == city.obstacles
     assert {r.scenario.learning.obstacle_aware for r in spec.runs} == {True, False}
+    # Start cells drawn per realisation, near the base (commfield.world.start_positions).
+    assert {r.scenario.robots.start_draw for r in spec.runs} == {"random"}

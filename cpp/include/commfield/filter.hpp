@@ -27,6 +27,9 @@ class FusionFilter {
   /// @brief Marks the cells over which sum_P_region() is kept (e.g. the connected region C);
   /// the mask has the grid's shape.
   void set_region(const BoolMapRef& mask);
+  /// @brief Marks the free cells over which sum_P_free() is kept (the cells without obstacles
+  /// of a real place), apart from set_region's; until it is set, sum_P_free() is sum_P().
+  void set_free(const BoolMapRef& mask);
 
   /// @brief P = 1 / I.
   GridMap P() const;
@@ -40,14 +43,21 @@ class FusionFilter {
   /// @brief Sum of P over the region of set_region, and the region's number of cells.
   double sum_P_region() const { return sum_P_region_; }
   long region_size() const { return region_size_; }
+  /// @brief Sum of P over the cells of set_free, and their number.
+  double sum_P_free() const { return has_free_ ? sum_P_free_ : sum_P_; }
+  long free_size() const { return has_free_ ? free_size_ : grid_.size(); }
 
  private:
   Grid grid_;
   GridMap info_, y_;
   GridMap region_;  // 1 inside the tracked region, 0 outside
+  GridMap free_;    // 1 on the free cells of set_free, 0 elsewhere (empty until set)
   std::vector<double> normals_, dP_, dPr_;  // per-cell scratch of one observe()
   double sum_P_ = 0.0, sum_P_region_ = 0.0;
   long region_size_ = 0;
+  bool has_free_ = false;
+  double sum_P_free_ = 0.0;
+  long free_size_ = 0;
 };
 
 /// @brief Adds Psi(|q - xi|) dt over the disk's cells to an information map (ny cells per

@@ -116,6 +116,7 @@ struct History {
   std::vector<std::uint8_t> delivered;  ///< the row's step delivered (t = 0: would deliver)
   std::vector<double> mean_P;            ///< sum(P) / n_cells = Pi(t) / |W| (Fig. 5)
   std::vector<double> mean_P_connected;  ///< mean of P over C; NaN if C is empty
+  std::vector<double> mean_P_free;  ///< mean of P over the free cells (set_free_cells); else NaN
   std::size_t rows() const { return time.size(); }
 };
 
@@ -163,6 +164,9 @@ class Mission {
   /// center iff snr_db at its cell >= threshold; C = {snr_db >= threshold}. Default: every
   /// cell connected.
   void set_snr(const GridMapRef& snr_db, double threshold);
+  /// @brief The free cells of a real place (true: no obstacle), over which the history's
+  /// mean_P_free is kept from the next recorded row on (NaN before, and without this call).
+  void set_free_cells(const BoolMapRef& free);
   /// @brief The planner's lambda_bar and its gradient at cell centres (default 1 and 0),
   /// for every robot (robot = -1) or for robot k only (its own channel model). The
   /// destination search (Eq. 12) reads this map; so does the controller (Eq. 9), by bilinear
@@ -326,6 +330,7 @@ class Mission {
   Points last_delivered_;
   bool ended_early_ = false;
   bool robots_set_ = false;
+  bool free_set_ = false;  // set_free_cells was called: the history keeps mean_P_free
   std::int64_t step_ = 0;
   History hist_;
 };

@@ -18,6 +18,7 @@ from .spec import RunSpec, axis_column
 
 __all__ = [
     "CURVE_COLUMNS",
+    "FREE_CURVE_COLUMN",
     "ID_COLUMNS",
     "RECORD_COLUMNS",
     "flatten_metrics",
@@ -29,6 +30,8 @@ __all__ = [
 ID_COLUMNS = ("run_id", "index", "seed_index", "seed", "strategy")
 RECORD_COLUMNS = ("overrides", "scenario", "commfield_version")
 CURVE_COLUMNS = ("curve_time", "curve_mean_P", "curve_mean_P_connected")
+#: The curve column of a run among obstacles: Pi(t)/|W_free| at the same times.
+FREE_CURVE_COLUMN = "curve_mean_P_free"
 
 
 def _scalar(x: Any) -> Any:
@@ -107,16 +110,22 @@ def flatten_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def _curve(ds: Any, points: int) -> dict[str, list[float]]:
-    """Pi(t)/|W| and the mean P over C at about ``points`` evenly spaced recorded times."""
+    """Pi(t)/|W| and the mean P over C at about ``points`` evenly spaced recorded times (and,
+    among obstacles, Pi(t)/|W_free|: :data:`FREE_CURVE_COLUMN`)."""
     t = np.asarray(ds["time"].values, dtype=np.float64)
     idx = np.unique(np.linspace(0, len(t) - 1, min(points, len(t))).round().astype(np.int64))
-    return {
+    out = {
         "curve_time": t[idx].tolist(),
         "curve_mean_P": np.asarray(ds["mean_P"].values, dtype=np.float64)[idx].tolist(),
         "curve_mean_P_connected": np.asarray(ds["mean_P_connected"].values, dtype=np.float64)[
             idx
         ].tolist(),
     }
+    if "mean_P_free" in ds:
+        out[FREE_CURVE_COLUMN] = np.asarray(ds["mean_P_free"].values, dtype=np.float64)[
+            idx
+        ].tolist()
+    return out
 
 
 def run_record(run: Any, curve_points: int = 101) -> dict[str, Any]:

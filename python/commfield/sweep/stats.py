@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from .rows import CURVE_COLUMNS, ID_COLUMNS, RECORD_COLUMNS
+from .rows import CURVE_COLUMNS, FREE_CURVE_COLUMN, ID_COLUMNS, RECORD_COLUMNS
 
 __all__ = [
     "CONFIDENCE",
@@ -146,6 +146,7 @@ def metric_columns(df: Any, axis_keys: Sequence[str]) -> list[str]:
         set(ID_COLUMNS)
         | set(RECORD_COLUMNS)
         | set(CURVE_COLUMNS)
+        | {FREE_CURVE_COLUMN}
         | set(axis_keys)
         | {"world_group_size"}
     )
@@ -183,6 +184,8 @@ def _paired_row(d: np.ndarray) -> dict[str, Any]:
         "p_t": p_t,
         "p_wilcoxon": p_w,
         "n_zero": int(np.count_nonzero(x == 0)),
+        "n_below": int(np.count_nonzero(x < 0)),
+        "n_above": int(np.count_nonzero(x > 0)),
     }
 
 
@@ -192,7 +195,9 @@ def paired_stats(df: Any, group_cols: list[str], metrics: list[str], reference: 
     ``reference`` is a strategy or ``<axis key>=<value>``; a run's reference run has the
     same seed and the same values of the other group columns. Returns a pandas frame:
     group columns, metric, n (pairs with finite values), mean, ci, p_t, p_wilcoxon,
-    n_zero (see the module docstring); empty when no run is the reference.
+    n_zero, n_below and n_above (the pairs whose difference is 0, < 0 and > 0: for a metric
+    where lower is better, n_below / n counts the pairs the run beats its reference on; see
+    the module docstring); empty when no run is the reference.
     """
     import pandas as pd
 

@@ -24,6 +24,8 @@ __all__ = ["HEADLINE_METRICS", "Summary", "summarize"]
 #: The metrics of the printed summary: (column, label, better: "low" or "high").
 HEADLINE_METRICS: tuple[tuple[str, str, str], ...] = (
     ("mean_P_T", "Pi(T)/|W|", "low"),
+    ("mean_P_free_T", "Pi(T)/|W_free|", "low"),
+    ("mean_P_free_avg", "mean Pi(t)/|W_free|", "low"),
     ("mean_P_connected_T", "mean P over C", "low"),
     ("explored_share_C", "C explored", "high"),
     ("connected_share.mean", "time connected", "high"),
@@ -302,7 +304,8 @@ def _md_every_metric(stats: Any, group_cols: list[str]) -> list[str]:
 
 
 def _md_every_difference(paired: Any, group_cols: list[str]) -> list[str]:
-    """Every metric's paired difference: mean, CI, both p-values and the zero differences."""
+    """Every metric's paired difference: mean, CI, both p-values and how many differences
+    are zero, below zero (the run lower than its reference) and above."""
     import pandas as pd
 
     if not len(paired):
@@ -313,6 +316,8 @@ def _md_every_difference(paired: Any, group_cols: list[str]) -> list[str]:
             "metric": paired["metric"].astype(str),
             "pairs": paired["n"].astype(int).astype(str),
             "zero": paired["n_zero"].astype(int).astype(str),
+            "< 0": paired["n_below"].astype(int).astype(str),
+            "> 0": paired["n_above"].astype(int).astype(str),
             "mean": ["-" if math.isnan(v) else f"{v:.6g}" for v in paired["mean"]],
             "95 % CI ±": ["-" if math.isnan(v) else f"{v:.3g}" for v in paired["ci"]],
             "p (t-test)": [_fmt_p(v) for v in paired["p_t"]],
