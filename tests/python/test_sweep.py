@@ -170,8 +170,9 @@ def test_table_has_one_row_per_run(reference):
         "curve_mean_P",
     ):
         assert col in rows[0], col
+    # The headline metrics over free cells come with obstacles only (the paper has none).
     for c, _, _ in HEADLINE_METRICS:
-        assert c in rows[0], c
+        assert (c in rows[0]) != ("_free" in c), c
     for r in rows:
         for col in (
             "mean_P_T",
