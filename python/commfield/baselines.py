@@ -331,8 +331,7 @@ def _reachable_cells(ctx: Context) -> list[NDArray[np.bool_]] | None:
     from .paths import distance_field
 
     blocked = np.asarray(mask, dtype=bool)
-    starts = np.asarray(ctx.scenario.robots.start, dtype=np.float64).reshape(-1, 2)
-    ij = ctx.grid.cell_of(starts)
+    ij = ctx.grid.cell_of(np.asarray(ctx.start_positions, dtype=np.float64).reshape(-1, 2))
     return [np.isfinite(distance_field(ctx.grid, blocked, (int(i), int(j)))[0]) for i, j in ij]
 
 
@@ -404,7 +403,7 @@ class Lawnmower(WaypointStrategy):
             else _strip_edges_by_area(region, ctx.grid, n)
         )
         self.strips = [(float(edges[k]), float(edges[k + 1])) for k in range(n)]
-        starts = np.asarray(ctx.scenario.robots.start, dtype=np.float64).reshape(n, 2)
+        starts = ctx.start_positions
         order = np.argsort(starts[:, 0], kind="stable")
         routes: list[NDArray[np.float64]] = [np.empty((0, 2))] * n
         for rank, k in enumerate(order.tolist()):

@@ -170,8 +170,9 @@ def test_table_has_one_row_per_run(reference):
         "curve_mean_P",
     ):
         assert col in rows[0], col
+    # The headline metrics over free cells come with obstacles only (the paper has none).
     for c, _, _ in HEADLINE_METRICS:
-        assert c in rows[0], c
+        assert (c in rows[0]) != ("_free" in c), c
     for r in rows:
         for col in (
             "mean_P_T",
@@ -713,6 +714,8 @@ def test_paired_stats_drop_missing_pairs():
     assert row["p_wilcoxon"] == pytest.approx(
         stats.wilcoxon(d, zero_method="pratt").pvalue, rel=1e-12
     )
+    assert (row["n_below"], row["n_above"]) == (int((d < 0).sum()), int((d > 0).sum()))
+    assert row["n_below"] + row["n_above"] + row["n_zero"] == 8 and row["n_above"] > 0
 
 
 # -- the README's summary tables -------------------------------------------------------------
@@ -778,3 +781,5 @@ def test_city_comparison_sweep_file():
     city = Scenario.city()
     assert first.channel == city.channel and first.obstacles == city.obstacles
     assert {r.scenario.learning.obstacle_aware for r in spec.runs} == {True, False}
+    # Start cells drawn per realisation, near the base (commfield.world.start_positions).
+    assert {r.scenario.robots.start_draw for r in spec.runs} == {"random"}
