@@ -16,13 +16,29 @@ namespace {
 constexpr double kLn10 = 2.302585092994046;
 // Below this many sample-query pairs a parallel region costs more than it saves.
 constexpr Eigen::Index kParallelWork = Eigen::Index{1} << 18;
+// Doubles in one block's M x nb panel of cross-covariances (16 MB): it caps the block width.
+constexpr Eigen::Index kPanel = Eigen::Index{1} << 21;
+// Block widths are multiples of this, so that a query keeps its column position modulo the
+// BLAS kernels' unroll width (2, 4 or 8) however the queries are blocked.
+constexpr Eigen::Index kAlign = 8;
 }  // namespace
 
-// Queries per block: large enough for an efficient multithreaded triangular product,
-// small enough that the M x block panel stays a few tens of MB.
-Eigen::Index Kriging::block_size() const {
-  return std::clamp<Eigen::Index>((Eigen::Index{1} << 22) / std::max<Eigen::Index>(1, size()), 64,
-                                  4096);
+// One thread's buffers, reused from block to block.
+struct Kriging::Workspace {
+  Matrix phi, dist, w;
+  Vector kr;
+};
+
+// Queries per block: at most 4096 and at most kPanel / M, with the blocks as even as the
+// alignment allows and their count a multiple of the thread count, so that the threads,
+// one block at a time each, finish together.
+Eigen::Index Kriging::block_width(Eigen::Index n, int threads) const {
+  const Eigen::Index cap =
+      std::clamp<Eigen::Index>(kPanel / std::max<Eigen::Index>(1, size()), 64, 4096);
+  const Eigen::Index t = std::max(1, threads);
+  const Eigen::Index count = (std::max<Eigen::Index>(1, (n + cap - 1) / cap) + t - 1) / t * t;
+  const Eigen::Index width = (n + count - 1) / count;
+  return std::max(kAlign, (width + kAlign - 1) / kAlign * kAlign);
 }
 
 Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Base& base,
@@ -39,6 +55,7 @@ Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Ba
   const lapack::ScopedThreads threads(m < lapack::kSerialSize);
   Matrix& chol = linv_;
   chol.resize(m, m);
+#pragma omp parallel for schedule(static) if (m * m >= kParallelWork)
   for (Eigen::Index j = 0; j < m; ++j) {
     const Eigen::ArrayXd d = ((x_ - x_(j)).square() + (y_ - y_(j)).square()).sqrt();
     chol.col(j) = (params.zeta2 * (-d / params.beta).exp()).matrix();
@@ -77,26 +94,36 @@ Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Ba
     throw std::domain_error("the Cholesky factor of U is singular");
 }
 
+// One block of nb queries from k0, all on the calling thread (and a single-threaded BLAS
+// when called inside a parallel region): the cross-covariances phi (M x nb), the mean's dot
+// products while each column is fresh, V = L^{-1} phi by one triangular product and the
+// variance from V's squared column norms.
 template <bool kGrad>
-void Kriging::eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, double* mean,
-                         double* var, Points* gmean, Points* gvar, BoolArray* singular) const {
+void Kriging::eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, Workspace& ws,
+                         double* mean, double* var, Points* gmean, Points* gvar,
+                         BoolArray* singular) const {
   const Eigen::Index m = size();
   const double z2 = params_.zeta2, beta = params_.beta;
-  Matrix phi(m, nb);
-  Matrix dist;
-  if (kGrad) dist.resize(m, nb);
-  Vector kr(nb);
-  const bool parallel = m * nb >= kParallelWork;
-#pragma omp parallel for schedule(static) if (parallel)
+  Matrix& phi = ws.phi;
+  Matrix& dist = ws.dist;
+  if (phi.cols() != nb) {
+    phi.resize(m, nb);
+    ws.kr.resize(nb);
+    if (kGrad) dist.resize(m, nb);
+  }
+  Vector& kr = ws.kr;
   for (Eigen::Index c = 0; c < nb; ++c) {
     const double qx = Q(k0 + c, 0), qy = Q(k0 + c, 1);
-    const Eigen::ArrayXd d = ((x_ - qx).square() + (y_ - qy).square()).sqrt();
-    phi.col(c) = (z2 * (-d / beta).exp()).matrix();
+    if constexpr (kGrad) {
+      dist.col(c) = ((x_ - qx).square() + (y_ - qy).square()).sqrt().matrix();
+      phi.col(c) = (z2 * (-dist.col(c).array() / beta).exp()).matrix();
+    } else {
+      phi.col(c) = (z2 * (-((x_ - qx).square() + (y_ - qy).square()).sqrt() / beta).exp()).matrix();
+    }
     kr(c) = phi.col(c).dot(alpha_);  // Eq. (4): mean = gamma^T theta + phi^T alpha
-    if (kGrad) dist.col(c) = d.matrix();
   }
   // V = L^{-1} phi gives the variance; the gradient also needs U^{-1} phi = L^{-T} V.
-  Matrix w;
+  Matrix& w = ws.w;
   Eigen::VectorXd quad;
   if (kGrad) {
     w = phi;
@@ -108,7 +135,6 @@ void Kriging::eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, double* 
     quad = phi.colwise().squaredNorm().transpose();
   }
   const double sill = z2 + params_.omega2;
-#pragma omp parallel for schedule(static) if (parallel)
   for (Eigen::Index c = 0; c < nb; ++c) {
     const Eigen::Index k = k0 + c;
     const double qx = Q(k, 0), qy = Q(k, 1);
@@ -144,13 +170,33 @@ void Kriging::eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, double* 
   }
 }
 
+// Blocks of queries in parallel, one block per thread at a time with a single-threaded BLAS
+// inside: no fork-join per block, the kernel evaluation overlaps the other threads' products,
+// and a column's result does not depend on the thread count. Small work stays on the
+// calling thread (with the BLAS threaded for the larger M, as the factorisation).
 template <bool kGrad>
 void Kriging::eval(PointsRef Q, double* mean, double* var, Points* gmean, Points* gvar,
                    BoolArray* singular) const {
-  const lapack::ScopedThreads threads(size() < lapack::kSerialSize / 4);
-  const Eigen::Index n = Q.rows(), bs = block_size();
-  for (Eigen::Index k0 = 0; k0 < n; k0 += bs)
-    eval_block<kGrad>(Q, k0, std::min(bs, n - k0), mean, var, gmean, gvar, singular);
+  const Eigen::Index n = Q.rows(), m = size();
+  const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
+  if (threads > 1 && m * n >= kParallelWork) {
+    const Eigen::Index bs = block_width(n, threads), count = (n + bs - 1) / bs;
+#pragma omp parallel num_threads(threads)
+    {
+      Workspace ws;
+#pragma omp for schedule(dynamic, 1)
+      for (Eigen::Index b = 0; b < count; ++b) {
+        const Eigen::Index k0 = b * bs;
+        eval_block<kGrad>(Q, k0, std::min(bs, n - k0), ws, mean, var, gmean, gvar, singular);
+      }
+    }
+  } else {
+    const lapack::ScopedThreads serial(m < lapack::kSerialSize / 4);
+    const Eigen::Index bs = block_width(n, 1);
+    Workspace ws;
+    for (Eigen::Index k0 = 0; k0 < n; k0 += bs)
+      eval_block<kGrad>(Q, k0, std::min(bs, n - k0), ws, mean, var, gmean, gvar, singular);
+  }
   if (covariates_) detail::add_covariate_trend<kGrad>(*covariates_, params_.trend_extra, Q, mean, gmean);
 }
 

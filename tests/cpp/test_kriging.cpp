@@ -2,6 +2,7 @@
 // the variance's range, agreement with a direct dense solve, and gradients against
 // central finite differences — at an easy point, near-singular and random inputs.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -248,6 +249,32 @@ TEST(Kriging, InterpolatesSamplesWithoutNugget) {
     EXPECT_MATRIX_NEAR(g.mean, c.y, 1e-9) << c.name;
     EXPECT_MATRIX_NEAR(g.std, Vector::Zero(c.y.size()), 1e-4) << c.name;
   }
+}
+
+TEST(Kriging, BlockedParallelPathMatchesDirectSolveOnAnyThreadCount) {
+  // Enough sample-query pairs for the query blocks to run in parallel, with a query count
+  // that splits into uneven blocks (the last one short): the same answer as the direct
+  // solve, and the same on one thread as on several (up to the summation order).
+  std::mt19937_64 rng(24);
+  const Points X = uniform_points(300, rng);
+  const ChannelParams p{60.0, 2.0, 20.0, 50.0, 0.5};
+  const Vector y = draw_samples(X, p, rng);
+  Points Q(3001, 2);
+  Q << X, uniform_points(Q.rows() - X.rows(), rng, -20.0, 120.0);
+  const Kriging k(X, y, p, kBase);
+  const Prediction want = reference(X, y, p, Q);
+  const int saved = omp_get_max_threads();
+  for (int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    const Prediction got = k.predict(Q);
+    const PredictionGrad g = k.predict_grad(Q);
+    EXPECT_MATRIX_RELNEAR(got.mean, want.mean, 1e-9) << threads << " threads";
+    EXPECT_MATRIX_NEAR(got.var, want.var.cwiseMax(0.0), 1e-9 * (p.zeta2 + p.omega2))
+        << threads << " threads";
+    EXPECT_MATRIX_RELNEAR(g.mean, got.mean, 1e-13) << threads << " threads";
+    EXPECT_MATRIX_NEAR(g.std, got.var.cwiseSqrt(), 1e-10) << threads << " threads";
+  }
+  omp_set_num_threads(saved);
 }
 
 TEST(Kriging, NuggetKeepsVarianceAtSamplesAboveIt) {

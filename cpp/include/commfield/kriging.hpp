@@ -34,10 +34,11 @@ class Kriging {
   template <bool kGrad>
   void eval(PointsRef Q, double* mean, double* var, Points* gmean, Points* gvar,
             BoolArray* singular) const;
+  struct Workspace;
   template <bool kGrad>
-  void eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, double* mean, double* var,
-                  Points* gmean, Points* gvar, BoolArray* singular) const;
-  Eigen::Index block_size() const;
+  void eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, Workspace& ws, double* mean,
+                  double* var, Points* gmean, Points* gvar, BoolArray* singular) const;
+  Eigen::Index block_width(Eigen::Index n, int threads) const;
 
   ChannelParams params_;
   Base base_;
