@@ -19,7 +19,8 @@ constexpr Eigen::Index kParallelWork = Eigen::Index{1} << 18;
 // Doubles in one block's M x nb panel of cross-covariances (16 MB): it caps the block width.
 constexpr Eigen::Index kPanel = Eigen::Index{1} << 21;
 // Block widths are multiples of this, so that a query keeps its column position modulo the
-// BLAS kernels' unroll width (2, 4 or 8) however the queries are blocked.
+// BLAS kernels' unroll width (2, 4 or 8) however the queries are blocked: given the set-up,
+// a prediction has the same bits on any number of threads.
 constexpr Eigen::Index kAlign = 8;
 }  // namespace
 
@@ -171,9 +172,10 @@ void Kriging::eval_block(PointsRef Q, Eigen::Index k0, Eigen::Index nb, Workspac
 }
 
 // Blocks of queries in parallel, one block per thread at a time with a single-threaded BLAS
-// inside: no fork-join per block, the kernel evaluation overlaps the other threads' products,
-// and a column's result does not depend on the thread count. Small work stays on the
-// calling thread (with the BLAS threaded for the larger M, as the factorisation).
+// inside: no fork-join per block, each block's kernel evaluation, product and column norms
+// run while its panel is hot and overlap the other threads' products, and a dynamic
+// schedule absorbs a thread slowed by other load. Small work stays on the calling thread
+// (with the BLAS threaded for the larger M, as before).
 template <bool kGrad>
 void Kriging::eval(PointsRef Q, double* mean, double* var, Points* gmean, Points* gvar,
                    BoolArray* singular) const {
