@@ -23,11 +23,18 @@ pytestmark = pytest.mark.skipif(
 )
 
 COMMFIELD = [sys.executable, "-c", "import sys; from commfield.cli import main; sys.exit(main())"]
+#: The same, saying on stdout when its imports are done: a Ctrl-C during `import` is Python's
+#: (a traceback), not the command's, and on a loaded machine the imports alone take seconds.
+COMMFIELD_READY = [
+    sys.executable,
+    "-c",
+    "import sys; from commfield.cli import main; print('ready', flush=True); sys.exit(main())",
+]
 
 
-def _start(args: list[str], cwd: Path) -> subprocess.Popen[str]:
+def _start(args: list[str], cwd: Path, command: list[str] = COMMFIELD) -> subprocess.Popen[str]:
     return subprocess.Popen(
-        [*COMMFIELD, *args],
+        [*command, *args],
         cwd=cwd,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -75,8 +82,11 @@ def test_ctrl_c_during_run(tmp_path):
             str(tmp_path / "run"),
         ],
         tmp_path,
+        COMMFIELD_READY,
     )
-    time.sleep(4.0)
+    assert proc.stdout is not None
+    assert proc.stdout.readline().strip() == "ready", proc.communicate()
+    time.sleep(2.0)  # into the command: building the world, fitting or the mission itself
     assert proc.poll() is None, proc.communicate()
     out, err = _interrupt(proc)
     assert proc.returncode == 130, err
