@@ -304,10 +304,13 @@ def lambda_eval_main(quick: bool) -> int:
     return 0
 
 
-def big_scenario(T: float) -> Scenario:
-    """16 robots on 500 m x 500 m at 0.5 m cells (10^6 cells), base in the middle."""
-    g = (np.arange(4) + 0.5) * 125.0
-    starts = [[float(x), float(y)] for x in g for y in g]
+def big_scenario(T: float, n_robots: int = 16) -> Scenario:
+    """``n_robots`` robots (16 by default) on 500 m x 500 m at 0.5 m cells (10^6 cells), base
+    in the middle; the robots start on the centres of a k x k lattice (k = ceil(sqrt(n))),
+    the first n of them row by row."""
+    k = int(np.ceil(np.sqrt(n_robots)))
+    g = (np.arange(k) + 0.5) * (500.0 / k)
+    starts = [[float(x), float(y)] for x in g for y in g][:n_robots]
     return Scenario.paper().replace(
         **{
             "workspace.size": [500.0, 500.0],
@@ -322,6 +325,45 @@ def big_scenario(T: float) -> Scenario:
     )
 
 
+def loop_vs_kernel(world: Any, n_robots: int, T: float) -> dict[str, Any]:
+    """The Python-driven loop of ``commfield.simulation.run`` against ``Mission.advance``
+    alone (every robot in mode 1) on :func:`big_scenario` with ``n_robots`` robots and the
+    1000 x 1000-cell ``world`` of any robot count (its maps do not depend on the robots):
+    seconds per robot-step of each, and loop rate / kernel rate."""
+    sc = big_scenario(T, n_robots)
+    w = dataclasses.replace(world, scenario=sc)
+    loop = loop_rate(sc, 1, world=w)
+    kern = kernel_alone(w, sc.n_steps, 1)
+    t_loop = loop["seconds"] / loop["robot_steps"]
+    t_kern = kern["seconds"] / kern["robot_steps"]
+    return dict(
+        loop=t_loop,
+        kernel=t_kern,
+        inside_advance=loop["advance_seconds"] / loop["robot_steps"],
+        ratio=t_kern / t_loop,
+        n_events=loop["n_events"],
+    )
+
+
+def robots_main(counts: list[int], T: float) -> int:
+    """``--robots``: kernel time per robot-step and loop rate / kernel rate by team size."""
+    import os
+
+    print(f"# load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} at start", flush=True)
+    world = sim.build_world(big_scenario(T))
+    print(f"| robots | kernel µs/robot-step | loop µs/robot-step | loop / kernel rate | events |")
+    print("|---|---|---|---|---|")
+    for n in counts:
+        r = loop_vs_kernel(world, n, T)
+        print(
+            f"| {n} | {r['kernel'] * 1e6:.2f} | {r['loop'] * 1e6:.2f} | {r['ratio']:.2f} "
+            f"| {r['n_events']} |",
+            flush=True,
+        )
+    print(f"# load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} at the end")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs, one repetition")
@@ -330,10 +372,21 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="measure the interpolated lambda-bar's error and exact vs interpolated rates only",
     )
+    ap.add_argument(
+        "--robots",
+        nargs="*",
+        type=int,
+        metavar="N",
+        help="only the loop against the kernel on 1000 x 1000 cells for these robot counts "
+        "(default 1 2 4 8 16 32 64 128)",
+    )
+    ap.add_argument("--T", type=float, default=30.0, help="--robots: mission length (s)")
     args = ap.parse_args(argv)
     quick = args.quick
     if args.lambda_eval:
         return lambda_eval_main(quick)
+    if args.robots is not None:
+        return robots_main(args.robots or [1, 2, 4, 8, 16, 32, 64, 128], args.T)
     repeat = 1 if quick else 3
     paper = Scenario.paper()
     rows: list[tuple[str, dict[str, Any]]] = []

@@ -2,17 +2,43 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 
 #include "commfield/validation.hpp"
 
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 namespace commfield {
+
+namespace {
+
+// A map of the grid's shape filled with v, its memory backed by huge pages where the
+// system grants them (Linux: madvise before the first touch). With many robots the
+// filters' maps are hundreds of MB updated a disk at a time, a row per 4 kB page: huge pages
+// spare the address translations.
+GridMap huge_map(const Grid& g, double v) {
+  GridMap m(g.nx(), g.ny());
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  constexpr std::uintptr_t kHuge = std::uintptr_t{1} << 21;
+  const auto begin = reinterpret_cast<std::uintptr_t>(m.data());
+  const std::uintptr_t end = begin + static_cast<std::uintptr_t>(m.size()) * sizeof(double);
+  const std::uintptr_t a = (begin + kHuge - 1) & ~(kHuge - 1), b = end & ~(kHuge - 1);
+  if (b > a) (void)madvise(reinterpret_cast<void*>(a), b - a, MADV_HUGEPAGE);  // advice only
+#endif
+  m.setConstant(v);
+  return m;
+}
+
+}  // namespace
 
 FusionFilter::FusionFilter(const Grid& g, double P0) : grid_(g) {
   require_positive("P0", P0);
-  info_ = GridMap::Constant(g.nx(), g.ny(), 1.0 / P0);
-  y_ = GridMap::Zero(g.nx(), g.ny());
-  region_ = GridMap::Ones(g.nx(), g.ny());
+  info_ = huge_map(g, 1.0 / P0);
+  y_ = huge_map(g, 0.0);
+  region_ = huge_map(g, 1.0);
   region_size_ = g.size();
   // The sum of P0 over the grid, the same as the step-by-step sum of P from scratch.
   const double p = 1.0 / info_(0, 0);
@@ -75,6 +101,24 @@ void FusionFilter::observe(const Disk& disk, double dt, const GridMap& s, Rng& r
   sum_P_region_ += dsum_region;
 }
 
+void prefetch_disk(const double* map, long ny, const Disk& disk) {
+  for (const DiskRow& r : disk.rows()) {
+    if (r.j1 <= r.j0) continue;
+    const char* p = reinterpret_cast<const char*>(map + r.i * ny + r.j0);
+    const char* e = reinterpret_cast<const char*>(map + r.i * ny + (r.j1 - 1));
+    for (; p < e; p += 64) __builtin_prefetch(p, 1, 3);
+    __builtin_prefetch(e, 1, 3);
+  }
+}
+
+void FusionFilter::prefetch(const Disk& disk, const GridMap& s) const {
+  const long ny = grid_.ny();
+  prefetch_disk(info_.data(), ny, disk);
+  prefetch_disk(y_.data(), ny, disk);
+  prefetch_disk(s.data(), ny, disk);
+  prefetch_disk(region_.data(), ny, disk);
+}
+
 void FusionFilter::set_region(const BoolMapRef& mask) {
   require_grid_shape(mask, grid_, "region mask");
   region_size_ = 0;
@@ -122,16 +166,21 @@ GridMap LocalAssessment::P() const { return info_.cwiseInverse(); }
 
 // ---------------------------------------------------------------------------------- team
 
-LocalAssessments::LocalAssessments(const Grid& g, double P0, int n_maps, int n_robots, int batch)
-    : grid_(g), n_robots_(n_robots), batch_(batch) {
+LocalAssessments::LocalAssessments(const Grid& g, double P0, int n_maps, int n_robots, int batch,
+                                   Order order)
+    : grid_(g), n_robots_(n_robots), batch_(batch), order_(order) {
   require_positive("P0", P0);
   require_at_least_one("n_maps", n_maps);
   require_at_least_one("n_robots", n_robots);
+  if (batch == 0) batch_ = batch = order == Order::Regrouped ? 64 : 16;
   require_at_least_one("batch", batch);
-  info_.assign(static_cast<std::size_t>(n_maps), GridMap::Constant(g.nx(), g.ny(), 1.0 / P0));
+  info_.reserve(static_cast<std::size_t>(n_maps));
+  for (int m = 0; m < n_maps; ++m) info_.push_back(huge_map(g, 1.0 / P0));
   waiting_.resize(static_cast<std::size_t>(n_maps));
   if (n_maps > 1)
     ring_.resize(static_cast<std::size_t>(batch) * static_cast<std::size_t>(n_robots));
+  if (n_maps > 1 && order == Order::Regrouped)
+    groups_.resize(static_cast<std::size_t>(n_maps) * static_cast<std::size_t>(n_robots));
 }
 
 LocalAssessments::Box LocalAssessments::box_of(const Disk& disk) {
@@ -162,7 +211,10 @@ void LocalAssessments::observe(int m, const Disk& disk, double dt) {
 void LocalAssessments::begin_step() {
   if (ring_.empty()) return;
   if (++step_in_batch_ == batch_) {
-    for (int m = 0; m < size(); ++m) run_all(m);
+    if (order_ == Order::Regrouped)
+      fuse_all();
+    else
+      for (int m = 0; m < size(); ++m) run_all(m);
     step_in_batch_ = 0;
   }
 }
@@ -182,7 +234,22 @@ void LocalAssessments::receive(int m, int j, double dt) {
   const std::size_t slot =
       static_cast<std::size_t>(step_in_batch_) * static_cast<std::size_t>(n_robots_) +
       static_cast<std::size_t>(j);
-  if (ring_[slot].psi.empty()) return;  // an empty disk adds nothing
+  const Stamp& s = ring_[slot];
+  if (s.psi.empty()) return;  // an empty disk adds nothing
+  if (order_ == Order::Regrouped) {
+    Group& g = group(m, j);
+    if (g.items.empty()) {
+      g.box = s.box;
+    } else {
+      g.box.i0 = std::min(g.box.i0, s.box.i0);
+      g.box.i1 = std::max(g.box.i1, s.box.i1);
+      g.box.j0 = std::min(g.box.j0, s.box.j0);
+      g.box.j1 = std::max(g.box.j1, s.box.j1);
+    }
+    g.cells += static_cast<long>(s.psi.size());
+    g.items.push_back({slot, dt});
+    return;
+  }
   waiting_[static_cast<std::size_t>(m)].push_back({slot, dt});
 }
 
@@ -193,12 +260,41 @@ void LocalAssessments::apply(int m, const Item& item) const {
 }
 
 void LocalAssessments::run_all(int m) const {
+  if (order_ == Order::Regrouped) {
+    fuse_map(m);
+    return;
+  }
   auto& w = waiting_[static_cast<std::size_t>(m)];
   for (const Item& it : w) apply(m, it);
   w.clear();
 }
 
 void LocalAssessments::run_reaching(int m, const Box& region) const {
+  if (order_ == Order::Regrouped) {  // any order: just the updates that reach the region
+    for (int j = 0; j < n_robots_; ++j) {
+      Group& g = group(m, j);
+      if (g.items.empty() || !g.box.overlaps(region)) continue;
+      std::size_t keep = 0;
+      Box box;
+      long cells = 0;
+      for (const Item& it : g.items) {
+        const Stamp& s = ring_[it.slot];
+        if (s.box.overlaps(region)) {
+          apply(m, it);
+          continue;
+        }
+        box = keep == 0 ? s.box
+                        : Box{std::min(box.i0, s.box.i0), std::max(box.i1, s.box.i1),
+                              std::min(box.j0, s.box.j0), std::max(box.j1, s.box.j1)};
+        cells += static_cast<long>(s.psi.size());
+        g.items[keep++] = it;
+      }
+      g.items.resize(keep);
+      g.box = box;
+      g.cells = cells;
+    }
+    return;
+  }
   auto& w = waiting_[static_cast<std::size_t>(m)];
   if (w.empty()) return;
   // Newest to oldest: an update runs if it reaches the region or an update marked after it
@@ -228,6 +324,92 @@ void LocalAssessments::run_reaching(int m, const Box& region) const {
   w.resize(keep);
 }
 
+bool LocalAssessments::summed(const Group& grp) {
+  const long area = static_cast<long>(grp.box.i1 - grp.box.i0 + 1) * (grp.box.j1 - grp.box.j0 + 1);
+  // One disk, or disks far apart (a fast robot): the box would cost more than the disks.
+  return grp.items.size() > 1 && area <= 2 * grp.cells;
+}
+
+void LocalAssessments::prefetch(int m, const Group& grp) const {
+  // The map rows the group adds to, so that their memory arrives while the group before
+  // is added (with many robots the maps are far larger than any cache).
+  const long ny = grid_.ny();
+  const double* info = info_[static_cast<std::size_t>(m)].data();
+  for (int i = grp.box.i0; i <= grp.box.i1; ++i) {
+    const char* p = reinterpret_cast<const char*>(info + static_cast<long>(i) * ny + grp.box.j0);
+    const char* e = reinterpret_cast<const char*>(info + static_cast<long>(i) * ny + grp.box.j1);
+    for (; p < e; p += 64) __builtin_prefetch(p, 1, 3);
+    __builtin_prefetch(e, 1, 3);
+  }
+}
+
+void LocalAssessments::fuse(int m, Group& grp) const {
+  const std::size_t n = grp.items.size();
+  if (n == 0) return;
+  if (!summed(grp)) {
+    for (const Item& it : grp.items) apply(m, it);
+  } else {
+    const Box& u = grp.box;
+    const long w = u.j1 - u.j0 + 1, area = static_cast<long>(u.i1 - u.i0 + 1) * w;
+    sum_.assign(static_cast<std::size_t>(area), 0.0);
+    for (const Item& it : grp.items) {
+      const Stamp& s = ring_[it.slot];
+      const double dt = it.dt;
+      long off = 0;
+      for (const DiskRow& r : s.rows) {
+        double* S = sum_.data() + static_cast<long>(r.i - u.i0) * w + (r.j0 - u.j0);
+        const double* PS = s.psi.data() + off;
+        const int len = r.j1 - r.j0;
+#pragma omp simd
+        for (int t = 0; t < len; ++t) S[t] += PS[t] * dt;
+        off += len;
+      }
+    }
+    // The summed disks onto the map, the box row by row (x + 0 = x where no disk reached).
+    const long ny = grid_.ny();
+    double* info = info_[static_cast<std::size_t>(m)].data();
+    for (int i = u.i0; i <= u.i1; ++i) {
+      double* I = info + static_cast<long>(i) * ny + u.j0;
+      const double* S = sum_.data() + static_cast<long>(i - u.i0) * w;
+#pragma omp simd
+      for (long j = 0; j < w; ++j) I[j] += S[j];
+    }
+  }
+  grp.items.clear();
+  grp.box = Box{};
+  grp.cells = 0;
+}
+
+void LocalAssessments::fuse_map(int m) const {
+  // Sender by sender, each sender's updates in the order received; the next group's map
+  // rows asked for while one is added.
+  int prev = -1;
+  for (int j = 0; j < n_robots_; ++j) {
+    Group& g = group(m, j);
+    if (g.items.empty()) continue;
+    if (summed(g)) prefetch(m, g);
+    if (prev >= 0) fuse(m, group(m, prev));
+    prev = j;
+  }
+  if (prev >= 0) fuse(m, group(m, prev));
+}
+
+void LocalAssessments::fuse_all() const {
+  // Sender-major: a sender's disks stay in cache while every map that received them takes
+  // their sum; maps in order.
+  int pm = -1, pj = -1;
+  for (int j = 0; j < n_robots_; ++j)
+    for (int m = 0; m < size(); ++m) {
+      Group& g = group(m, j);
+      if (g.items.empty()) continue;
+      if (summed(g)) prefetch(m, g);
+      if (pm >= 0) fuse(pm, group(pm, pj));
+      pm = m;
+      pj = j;
+    }
+  if (pm >= 0) fuse(pm, group(pm, pj));
+}
+
 const GridMap& LocalAssessments::information(int m) const {
   run_all(m);
   return info_[static_cast<std::size_t>(m)];
@@ -238,9 +420,14 @@ const GridMap& LocalAssessments::information(int m, const Disk& region) const {
   return info_[static_cast<std::size_t>(m)];
 }
 
+void LocalAssessments::prefetch(int m, const Disk& disk) const {
+  prefetch_disk(info_[static_cast<std::size_t>(m)].data(), grid_.ny(), disk);
+}
+
 std::size_t LocalAssessments::n_waiting() const {
   std::size_t n = 0;
   for (const auto& w : waiting_) n += w.size();
+  for (const auto& g : groups_) n += g.items.size();
   return n;
 }
 

@@ -17,6 +17,21 @@ const MissionConfig& validated(const MissionConfig& c) {
   return c;
 }
 
+// Teams of at least this many robots add their local assessments' deferred updates
+// regrouped by sender (LocalAssessments::Order::Regrouped: one map update per linked pair
+// and batch); smaller teams, the paper's two robots among them, keep the eager order bit
+// for bit, where regrouping gains nothing.
+constexpr int kRegroupFrom = 8;
+
+// Teams of at least this many robots prefetch each robot's cells while the robot before it
+// is handled (the maps outgrow the caches; a hint only, no value changes).
+constexpr int kPrefetchFrom = 16;
+
+LocalAssessments::Order local_order(int n_robots) {
+  return n_robots >= kRegroupFrom ? LocalAssessments::Order::Regrouped
+                                  : LocalAssessments::Order::Eager;
+}
+
 }  // namespace
 
 const char* event_name(EventKind kind) {
@@ -83,7 +98,7 @@ Mission::Mission(const Grid& grid, const MissionConfig& config)
       // assessments are identical, bit for bit, and one map holds them.
       local_(grid, cfg_.sensing.P0,
              LinkModel::kind_of(cfg_.links.kind) == LinkModel::Kind::Always ? 1 : cfg_.n_robots,
-             cfg_.n_robots),
+             cfg_.n_robots, 0, local_order(cfg_.n_robots)),
       links_(cfg_.links, cfg_.n_robots),
       conn_(static_cast<std::size_t>(cfg_.n_robots), std::make_shared<const ConnectivityMap>(grid)),
       source_(conn_.begin(), conn_.end()),
@@ -463,9 +478,18 @@ void Mission::share_measurements() {
 void Mission::observe() {
   const int n = cfg_.n_robots;
   const double dt = cfg_.run.dt;
+  // With many robots the maps are far larger than the caches: each robot's cells are asked
+  // for while the robot before it is observed.
+  const bool hint = n >= kPrefetchFrom;
   for (int k = 0; k < n; ++k) {
     const auto kk = static_cast<std::size_t>(k);
     if (!delivered_[kk]) continue;
+    if (hint)
+      for (int k2 = k + 1; k2 < n; ++k2)
+        if (delivered_[static_cast<std::size_t>(k2)]) {
+          fusion_.prefetch(disks_[static_cast<std::size_t>(k2)], truth_.field);
+          break;
+        }
     fusion_.observe(disks_[kk], dt, truth_.field, rng_);
     ++delivered_count_[kk];
   }
@@ -592,8 +616,12 @@ void Mission::move_goto(int k) {
 
 // 5. Controls with this step's P_l, then motion by mode.
 void Mission::move_robots() {
-  for (int k = 0; k < cfg_.n_robots; ++k) {
+  const int n = cfg_.n_robots;
+  for (int k = 0; k < n; ++k) {
     const auto kk = static_cast<std::size_t>(k);
+    // The next mode-1 robot's cells of its map, read by its controller (see observe()).
+    if (n >= kPrefetchFrom && k + 1 < n && mode_[kk + 1] == static_cast<int>(Mode::Gradient))
+      local_.prefetch(local_.map_of(k + 1), disks_[kk + 1]);
     const double px = pos_(k, 0), py = pos_(k, 1);
     switch (static_cast<Mode>(mode_[kk])) {
       case Mode::Gradient: move_gradient(k); break;

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "commfield/filter.hpp"
@@ -204,16 +206,29 @@ TEST(FusionFilter, RegionSumTracksTheMask) {
 // The team's deferred assessments against one eager LocalAssessment per robot, observed at
 // receive time: robots wandering (small steps and jumps, disks clipped at the edges), random
 // deliveries and links, reads of a disk (its cells must agree) and of whole maps, batches of
-// 1, 3 and 16 steps. Bit for bit: every comparison is exact.
-TEST(LocalAssessments, DeferredUpdatesEqualTheEagerOnesBitForBit) {
+// 1, 3 and 16 steps. Order::Eager: bit for bit, every comparison exact. Order::Regrouped:
+// every cell within 1e-12 of its value (relative), and the run itself reproducible bit for
+// bit (a second team given the same inputs).
+namespace {
+void check_against_eager(LocalAssessments::Order order) {
+  using Order = LocalAssessments::Order;
   const Grid g(0.0, 0.0, 0.5, 60, 52);
   const double side_x = 30.0, side_y = 26.0;
+  const double rtol = order == Order::Eager ? 0.0 : 1e-12;
+  double worst = 0.0;
+  bool any_differs = false;
+  auto same = [&](double got, double want) {
+    const double rel = std::abs(got - want) / std::abs(want);
+    worst = std::max(worst, rel);
+    any_differs = any_differs || got != want;
+    return rel <= rtol;
+  };
   for (const Sensing& s : {Sensing::quartic(0.04, 5.0),
                            Sensing::table(3.0, {25.0, 12.0, 3.0, 0.0}, {0.0, -8.0, -6.0, -1.0})}) {
     for (int batch : {1, 3, 16}) {
       const int n = 7;
       const double P0 = 0.8, dt = 0.1;
-      LocalAssessments team(g, P0, n, n, batch);
+      LocalAssessments team(g, P0, n, n, batch, order), twin(g, P0, n, n, batch, order);
       std::vector<LocalAssessment> eager(static_cast<std::size_t>(n), LocalAssessment(g, P0));
       std::vector<Disk> disks(static_cast<std::size_t>(n), Disk(g, s));
       Disk probe(g, s);
@@ -229,8 +244,9 @@ TEST(LocalAssessments, DeferredUpdatesEqualTheEagerOnesBitForBit) {
           delivered[k] = rng.uniform() < 0.85;
         }
         team.begin_step();
+        twin.begin_step();
         for (int j = 0; j < n; ++j)
-          if (delivered[j]) team.post(j, disks[j]);
+          if (delivered[j]) team.post(j, disks[j]), twin.post(j, disks[j]);
         std::vector<int> link(n * n, 0);
         for (int a = 0; a < n; ++a) {
           link[a * n + a] = 1;
@@ -240,6 +256,7 @@ TEST(LocalAssessments, DeferredUpdatesEqualTheEagerOnesBitForBit) {
           for (int j = 0; j < n; ++j)
             if (delivered[j] && link[l * n + j]) {
               team.receive(l, j, dt);
+              twin.receive(l, j, dt);
               eager[l].observe(disks[j], dt);
             }
         most_waiting = std::max(most_waiting, team.n_waiting());
@@ -253,14 +270,20 @@ TEST(LocalAssessments, DeferredUpdatesEqualTheEagerOnesBitForBit) {
           }
           const GridMap& got = team.information(l, *region);
           const GridMap& want = eager[l].information();
+          const GridMap& again = twin.information(l, *region);
           for (const DiskRow& r : region->rows())
             for (int j = r.j0; j < r.j1; ++j) {
-              ASSERT_EQ(got(r.i, j), want(r.i, j)) << "step " << step << " robot " << l;
+              ASSERT_TRUE(same(got(r.i, j), want(r.i, j)))
+                  << "step " << step << " robot " << l << ": " << got(r.i, j) << " vs "
+                  << want(r.i, j);
+              ASSERT_EQ(got(r.i, j), again(r.i, j));
               ++region_cells;
             }
           if (rng.uniform() < 0.02) {
-            ASSERT_TRUE(team.information(l).cwiseEqual(want).all()) << "step " << step;
-            ASSERT_TRUE(team.P(l).cwiseEqual(eager[l].P()).all());
+            const GridMap& all = team.information(l);
+            for (long q = 0; q < all.size(); ++q)
+              ASSERT_TRUE(same(all.data()[q], want.data()[q])) << "step " << step;
+            ASSERT_TRUE(all.cwiseEqual(twin.information(l)).all());
           }
         }
         for (int k = 0; k < n; ++k) {  // move: mostly small steps, sometimes a jump
@@ -274,11 +297,31 @@ TEST(LocalAssessments, DeferredUpdatesEqualTheEagerOnesBitForBit) {
       if (batch > 1) {
         EXPECT_GT(most_waiting, static_cast<std::size_t>(n)) << "nothing deferred";
       }
-      for (int l = 0; l < n; ++l)
-        EXPECT_TRUE(team.information(l).cwiseEqual(eager[l].information()).all()) << l;
+      for (int l = 0; l < n; ++l) {
+        const GridMap& all = team.information(l);
+        for (long q = 0; q < all.size(); ++q)
+          ASSERT_TRUE(same(all.data()[q], eager[l].information().data()[q])) << l;
+        EXPECT_TRUE(all.cwiseEqual(twin.information(l)).all()) << l;
+        EXPECT_TRUE(team.P(l).cwiseEqual(all.cwiseInverse()).all());
+      }
       EXPECT_EQ(team.n_waiting(), 0u);
     }
   }
+  if (order == Order::Regrouped) {
+    // The sums were regrouped (else this test would not test the tolerance).
+    EXPECT_TRUE(any_differs) << "regrouped sums equal the eager ones bit for bit everywhere";
+    ::testing::Test::RecordProperty("worst_relative_difference", std::to_string(worst));
+    std::printf("regrouped vs eager: largest relative difference %.3g\n", worst);
+  }
+}
+}  // namespace
+
+TEST(LocalAssessments, DeferredUpdatesEqualTheEagerOnesBitForBit) {
+  check_against_eager(LocalAssessments::Order::Eager);
+}
+
+TEST(LocalAssessments, RegroupedUpdatesEqualTheEagerOnesTo1e12) {
+  check_against_eager(LocalAssessments::Order::Regrouped);
 }
 
 TEST(LocalAssessments, OneMapRunsAtOnceAndRefusesPosts) {
@@ -295,6 +338,6 @@ TEST(LocalAssessments, OneMapRunsAtOnceAndRefusesPosts) {
   EXPECT_TRUE(one.information(0).cwiseEqual(eager.information()).all());
   one.begin_step();
   EXPECT_THROW(one.post(0, d), std::logic_error);
-  EXPECT_THROW(LocalAssessments(g, 1.0, 2, 2, 0), std::invalid_argument);
+  EXPECT_THROW(LocalAssessments(g, 1.0, 2, 2, -1), std::invalid_argument);
   EXPECT_THROW(LocalAssessments(g, -1.0, 2, 2), std::invalid_argument);
 }

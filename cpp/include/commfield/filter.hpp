@@ -24,6 +24,10 @@ class FusionFilter {
   /// exactly: I <- I + w, y <- y + w z, i.e. s_hat <- (I s_hat + w z) / (I + w).
   void observe(const Disk& disk, double dt, const GridMap& s, Rng& rng);
 
+  /// @brief Asks the memory system for the cells observe(disk, ...) will update (a hint; no
+  /// effect on any value): a team's next robot's, while this one's observe() runs.
+  void prefetch(const Disk& disk, const GridMap& s) const;
+
   /// @brief Marks the cells over which sum_P_region() is kept (e.g. the connected region C);
   /// the mask has the grid's shape.
   void set_region(const BoolMapRef& mask);
@@ -49,6 +53,9 @@ class FusionFilter {
   double sum_P_ = 0.0, sum_P_region_ = 0.0;
   long region_size_ = 0;
 };
+
+/// @brief Prefetches the disk's cells of a map (ny cells per row) for writing.
+void prefetch_disk(const double* map, long ny, const Disk& disk);
 
 /// @brief Adds Psi(|q - xi|) dt over the disk's cells to an information map (ny cells per
 /// row), row by row: the one update of Eq. (10), shared by the classes below.
@@ -86,11 +93,25 @@ class LocalAssessment {
 ///
 /// With n_maps = 1 (links "always": every robot's map is the same) the updates run at
 /// observe(), as LocalAssessment's.
+///
+/// Order::Regrouped (for large teams): a read of a region runs only the waiting updates that
+/// reach it, and the rest run by sender when the batch is full (or at a whole-map read):
+/// the disks one map received from one robot over the batch are summed in a small buffer,
+/// which is then added to the map once, so a map takes one update per linked pair and
+/// batch instead of one per pair and step, and each robot's disks are read once per batch.
+/// The sums are regrouped (I + (a + b) instead of (I + a) + b), so a cell may differ from
+/// the eager order's by a few rounding errors of its value (tests/cpp/test_filter.cpp
+/// checks 1e-12 relative); a run is still fixed bit for bit by its inputs.
 class LocalAssessments {
  public:
+  /// @brief How the waiting updates are added: in the eager order (bit for bit), or
+  /// regrouped by sender (see the class comment).
+  enum class Order { Eager, Regrouped };
   /// @brief n_maps maps (1, or one per robot) for n_robots robots; batch >= 1 steps wait at
-  /// most.
-  LocalAssessments(const Grid& g, double P0, int n_maps, int n_robots, int batch = 16);
+  /// most (0: 16 steps in the eager order, 64 regrouped).
+  LocalAssessments(const Grid& g, double P0, int n_maps, int n_robots, int batch = 0,
+                   Order order = Order::Eager);
+  Order order() const { return order_; }
 
   int size() const { return static_cast<int>(info_.size()); }
   /// @brief The map robot l reads (map 0 for every robot when there is one map).
@@ -109,6 +130,9 @@ class LocalAssessments {
   const GridMap& information(int m) const;
   /// @brief Map m, up to date on the cells of `region` (others may still wait).
   const GridMap& information(int m, const Disk& region) const;
+  /// @brief Asks the memory system for the cells of map m on the disk (a hint, as
+  /// FusionFilter::prefetch): the next robot's controller reads them.
+  void prefetch(int m, const Disk& disk) const;
   /// @brief P = 1 / I of map m.
   GridMap P(int m) const { return information(m).cwiseInverse(); }
   /// @brief Updates waiting over all maps (for tests and benchmarks).
@@ -134,15 +158,34 @@ class LocalAssessments {
   void apply(int m, const Item& item) const;
   void run_all(int m) const;
   void run_reaching(int m, const Box& region) const;
+  // Order::Regrouped: the waiting updates of map m from sender j, in the order received,
+  // and their union box (kept as they arrive).
+  struct Group {
+    std::vector<Item> items;
+    Box box;
+    long cells = 0;  // their disks' cells, summed
+  };
+  Group& group(int m, int j) const {
+    return groups_[static_cast<std::size_t>(m) * static_cast<std::size_t>(n_robots_) +
+                   static_cast<std::size_t>(j)];
+  }
+  void fuse_all() const;
+  void fuse_map(int m) const;
+  void fuse(int m, Group& grp) const;     // adds and empties the group
+  static bool summed(const Group& grp);   // whether grp is added as one box (else disk by disk)
+  void prefetch(int m, const Group& grp) const;
 
   Grid grid_;
   int n_robots_, batch_;
+  Order order_;
   int step_in_batch_ = -1;
   mutable std::vector<GridMap> info_;
   std::vector<Stamp> ring_;  // batch_ x n_robots_: slot = step_in_batch * n_robots + j
   mutable std::vector<std::vector<Item>> waiting_;  // per map, in the order received
   mutable std::vector<char> mark_;                  // scratch of run_reaching
   mutable std::vector<Box> need_;
+  mutable std::vector<Group> groups_;  // Order::Regrouped: n_maps x n_robots (map, sender)
+  mutable std::vector<double> sum_;    // scratch of fuse: the summed disks
 };
 
 }  // namespace commfield
