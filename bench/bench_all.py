@@ -417,8 +417,9 @@ def mission_rows(quick: bool) -> list[Row]:
     for rep in range(1 if quick else 3):
         for r in counts:
             m = time_mission_kernel.make_mission(1000, r, steps, seed=rep, link="fading")
-            w, _ = time_mission_kernel.run_kernel(m)
-            per[r].append(w / (r * steps))
+            # CPU time of the process (steadier than wall time on a shared machine).
+            _, c = time_mission_kernel.run_kernel(m)
+            per[r].append(c / (r * steps))
     base = statistics.median(per[8])
     for r in (c for c in counts if c != 8):
         t = statistics.median(per[r])
@@ -430,7 +431,25 @@ def mission_rows(quick: bool) -> list[Row]:
                 ratio_of(base, t),
                 "-",
                 ("target: ≤ 2× the 8-robot cost (ratio ≥ 0.5); " if r == 128 else "")
-                + f"{steps} steps, median of {len(per[r])}",
+                + f"CPU time, {steps} steps, median of {len(per[r])}",
+            )
+        )
+    # The Python-driven loop against the kernel alone, 1000 x 1000 cells (bench_mission).
+    T_loop = 10.0 if quick else 30.0
+    teams = [1, 8, 32] if quick else [1, 2, 4, 8, 16, 32, 64, 128]
+    log(f"mission loop vs kernel, 1000², T = {T_loop:g} s, R = {teams}")
+    big_world = sim.build_world(bench_mission.big_scenario(T_loop))
+    for r in teams:
+        res = bench_mission.loop_vs_kernel(big_world, r, T_loop)
+        rows.append(
+            Row(
+                f"mission loop, {r} robots, 1000², loop vs kernel",
+                f"loop {fmt_s(res['loop'])} per robot-step ({res['n_events']} events)",
+                f"kernel alone {fmt_s(res['kernel'])} per robot-step",
+                res["ratio"],
+                "-",
+                ("target: loop ≥ ½ the kernel's rate; " if r == 32 else "")
+                + f"T = {T_loop:g} s, one run; ratio = loop rate / kernel rate",
             )
         )
     return rows

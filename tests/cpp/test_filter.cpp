@@ -206,7 +206,7 @@ TEST(FusionFilter, RegionSumTracksTheMask) {
 // The team's deferred assessments against one eager LocalAssessment per robot, observed at
 // receive time: robots wandering (small steps and jumps, disks clipped at the edges), random
 // deliveries and links, reads of a disk (its cells must agree) and of whole maps, batches of
-// 1, 3 and 16 steps. Order::Eager: bit for bit, every comparison exact. Order::Regrouped:
+// 1, 3 and 16 steps and the default. Order::Eager: bit for bit, every comparison exact. Order::Regrouped:
 // every cell within 1e-12 of its value (relative), and the run itself reproducible bit for
 // bit (a second team given the same inputs).
 namespace {
@@ -225,7 +225,7 @@ void check_against_eager(LocalAssessments::Order order) {
   };
   for (const Sensing& s : {Sensing::quartic(0.04, 5.0),
                            Sensing::table(3.0, {25.0, 12.0, 3.0, 0.0}, {0.0, -8.0, -6.0, -1.0})}) {
-    for (int batch : {1, 3, 16}) {
+    for (int batch : {1, 3, 16, 0}) {  // 0: the default
       const int n = 7;
       const double P0 = 0.8, dt = 0.1;
       LocalAssessments team(g, P0, n, n, batch, order), twin(g, P0, n, n, batch, order);

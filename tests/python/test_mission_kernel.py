@@ -270,6 +270,25 @@ def test_core_matches_numpy_mission(case: str) -> None:
     assert np.asarray(ha["delivered"]).any() and not np.asarray(ha["delivered"]).all()
 
 
+def test_large_team_matches_numpy_mission() -> None:
+    """A team of 9 robots with disk links: the core adds its local assessments' updates
+    regrouped by sender (teams of 8 or more, filter.hpp LocalAssessments::Order::Regrouped),
+    and every P_l, control and destination still matches the NumPy kernel to rounding."""
+    rng = np.random.default_rng(7)
+    start = rng.uniform([2.0, 2.0], [28.0, 23.0], size=(9, 2))
+    modes = [1, 1, 2, 3, 0, 1, 2, 1, 1]
+    targets = start.copy()
+    targets[2] = [10.0, 4.0]
+    targets[6] = [20.0, 20.0]
+    config = make_config(n_robots=9, link_kind="disk", link_radius=9.0, n_steps=200)
+    a, b, log = lockstep(config, start.tolist(), modes, targets.tolist(), wake=(60, 4))
+    assert a.step() == config.n_steps
+    kinds = {k for _, ev in log for _, k in ev}
+    assert {"stalled", "end"} <= kinds, kinds
+    for k in range(9):  # after the last step, whole maps
+        assert_close(a.P_local(k), b.P_local(k), f"P_local({k}) at the end")
+
+
 def test_links_change_the_local_assessments() -> None:
     """With "never", P_l holds only robot l's own packets; with "always", everybody's (= P)."""
     pos = [[6.0, 6.0], [9.0, 7.0]]
