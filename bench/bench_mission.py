@@ -351,7 +351,7 @@ def robots_main(counts: list[int], T: float) -> int:
 
     print(f"# load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} at start", flush=True)
     world = sim.build_world(big_scenario(T))
-    print(f"| robots | kernel µs/robot-step | loop µs/robot-step | loop / kernel rate | events |")
+    print("| robots | kernel µs/robot-step | loop µs/robot-step | loop / kernel rate | events |")
     print("|---|---|---|---|---|")
     for n in counts:
         r = loop_vs_kernel(world, n, T)
