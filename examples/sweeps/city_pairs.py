@@ -3,6 +3,7 @@ obstacle-aware against plain learning on the time connected in mode 1.
 
     commfield sweep examples/sweeps/city-comparison.toml --workers 2 --out out/city-comparison
     python examples/sweeps/city_pairs.py out/city-comparison
+    python examples/sweeps/city_pairs.py out/city-comparison out/city-rho   # + city-rho.toml
 
 Prints a Markdown table. For each learning variant (``learning.obstacle_aware``) and each
 metric: the share of the 20 paired realisations (same seed) on which aware is better than
@@ -12,6 +13,8 @@ its 95 % Student-t interval and the two-sided Wilcoxon signed-rank p
 Pi(t)/|W_free| at an earlier time t is read off each run's curve (held at its last value
 after an early end). Then the aware planner with obstacle-aware learning against plain
 learning, paired by seed, and the robot positions inside obstacles over every recorded step.
+With a second directory (the sweep of ``city-rho.toml``: aware with rho = 0 on the same
+realisations), also aware with rho = 0 against oblivious (obstacle-aware learning).
 """
 
 from __future__ import annotations
@@ -55,7 +58,31 @@ def _row(label: str, d: Any, better: Any) -> str:
     return f"| {label} | {won} | {mean:+.4f} ± {ci:.4f} | {p_w:.2g} |"
 
 
-def main(out: str) -> int:
+def _rho_rows(df: Any, rho_out: str) -> list[str]:
+    """Aware with rho = 0 (the sweep of city-rho.toml) against oblivious, paired by seed."""
+    rd = load_results(rho_out).to_pandas()
+    a = rd[(rd["strategy"] == "aware") & (rd["controller.rho"] == 0.0)].set_index("seed")
+    sel = df[(df[AXIS] == True) & (df["strategy"] == "oblivious")]  # noqa: E712
+    o = sel.set_index("seed")
+    common = a.index.intersection(o.index).sort_values()
+    a, o = a.loc[common], o.loc[common]
+    va, vo = a["mean_P_free_T"].to_numpy(), o["mean_P_free_T"].to_numpy()
+    ca, co = a["connected_share.mean"].to_numpy(), o["connected_share.mean"].to_numpy()
+    rows = [
+        _row("Pi(T)/\\|W_free\\|, oblivious - aware with rho = 0", vo - va, va < vo),
+        _row("time connected, aware with rho = 0 - oblivious", ca - co, ca > co),
+    ]
+    for name, v in (
+        ("Pi(T)/\\|W_free\\|, aware with rho = 0", va),
+        ("time connected, aware with rho = 0", ca),
+        ("mode-1 time connected, aware with rho = 0", a["connected_share_mode1.mean"].to_numpy()),
+    ):
+        _, mean, ci = mean_ci(v)
+        rows.append(f"| {name} | | {mean:.4f} ± {ci:.4f} | |")
+    return rows
+
+
+def main(out: str, rho_out: str | None = None) -> int:
     df = load_results(out).to_pandas()
     lines = [
         "| comparison (learning) | pairs better | mean difference ± 95 % CI | Wilcoxon p |",
@@ -93,6 +120,8 @@ def main(out: str) -> int:
         lines.append(
             f"| mode-1 time connected, aware ({name} learning) | | {mean:.4f} ± {ci:.4f} | |"
         )
+    if rho_out is not None:
+        lines += _rho_rows(df, rho_out)
     inside = int(df["positions_in_obstacles"].sum())
     print("\n".join(lines))
     print(
@@ -102,4 +131,4 @@ def main(out: str) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1] if len(sys.argv) > 1 else "out/city-comparison"))
+    sys.exit(main(*(sys.argv[1:3] or ["out/city-comparison"])))
