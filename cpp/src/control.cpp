@@ -9,6 +9,22 @@
 
 namespace commfield {
 
+namespace {
+
+/// The candidate search of Eq. (12): cell f = (i, j) with `score` replaces the best so far if
+/// it scores higher, or as high with a lower flat index (as a full scan in order would keep).
+void keep_best(Destination& best, double& best_score, double score, long f, const Grid& g, int i,
+               int j) {
+  if (score > best_score || (score == best_score && best.found && f < best.cell)) {
+    best_score = score;
+    best.cell = f;
+    best.q = Eigen::Vector2d(g.cx(i), g.cy(j));
+    best.found = true;
+  }
+}
+
+}  // namespace
+
 ControlTerms controller_terms(const Grid& g, const Disk& disk, const GridMap& info,
                               double Pbar) {
   const long ny = g.ny();
@@ -82,13 +98,7 @@ Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
     const double dy = g.cy(j) - xi.y();
     const double d = std::sqrt(dx2 + dy * dy);
     if (d < limits.min_distance) return;
-    const double score = lam * std::exp(-varsigma * d);
-    if (score > best_score || (score == best_score && best.found && f < best.cell)) {
-      best_score = score;
-      best.cell = f;
-      best.q = Eigen::Vector2d(g.cx(i), g.cy(j));
-      best.found = true;
-    }
+    keep_best(best, best_score, lam * std::exp(-varsigma * d), f, g, i, j);
   };
   auto bound = [&](double d) { return std::exp(-varsigma * d); };
   auto row = [&](int i) -> bool {  // false once no cell of the row can reach the best
@@ -152,13 +162,7 @@ Destination find_destination_on_paths(const Grid& g, const GridMap& info, double
     const int i = static_cast<int>(f / ny), j = static_cast<int>(f % ny);
     const double dx = g.cx(i) - xi.x(), dy = g.cy(j) - xi.y();
     if (std::sqrt(dx * dx + dy * dy) < limits.min_distance) return true;
-    const double score = lam * std::exp(-varsigma * d);
-    if (score > best_score || (score == best_score && best.found && f < best.cell)) {
-      best_score = score;
-      best.cell = f;
-      best.q = Eigen::Vector2d(g.cx(i), g.cy(j));
-      best.found = true;
-    }
+    keep_best(best, best_score, lam * std::exp(-varsigma * d), f, g, i, j);
     return true;
   });
   return best;
