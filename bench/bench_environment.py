@@ -27,8 +27,10 @@ prediction time.
 
 The error budget. A map whose connected region is decided by a few dB near the threshold
 cannot be predicted well by any interpolator of 200 samples: the last rows give the agreement
-of the true SNR plus independent N(0, s^2) errors, s = 0.5, 1, 2 dB (one draw), and the share
-of free cells within 1 and 3 dB of the threshold.
+of the true SNR plus independent N(0, s^2) errors, s = 0.5, 1, 2 dB (one draw), the share
+of free cells within 1 and 3 dB of the threshold, and the agreement of an oracle that knows
+the true map but averages it over the free cells within r = 1, 2, 3, 5 m of each cell (the
+samples lie about 10 m apart, so no learner of 200 samples resolves structure that fine).
 """
 
 from __future__ import annotations
@@ -196,7 +198,13 @@ def _cell(values: list[float], digits: int = 3) -> str:
     return f"{np.median(v):.{digits}f} ({v.min():.{digits}f}–{v.max():.{digits}f})"
 
 
-def table(place: Place, shift: float, tx: float, methods: dict[str, list[dict[str, float]]]) -> str:
+def table(
+    place: Place,
+    shift: float,
+    tx: float,
+    methods: dict[str, list[dict[str, float]]],
+    samples: int = 200,
+) -> str:
     truth = place.snr[place.free] + shift
     rows = [
         f"**{place.name}**, {tx + shift:g} dBm ({int(place.free.sum())} free cells, "
@@ -221,12 +229,38 @@ def table(place: Place, shift: float, tx: float, methods: dict[str, list[dict[st
     near = ", ".join(
         f"{np.mean(np.abs(truth - THRESHOLD) < w):.1%} within {w:g} dB" for w in (1, 3)
     )
+    smooth = ", ".join(
+        f"{r:g} m: {np.mean((local_mean(place, r)[place.free] + shift >= THRESHOLD) == conn):.3f}"
+        for r in (1.0, 2.0, 3.0, 5.0)
+    )
     rows += [
         "",
         f"Error budget: the true SNR plus independent N(0, s²) errors agrees on, for s = {budget}; "
-        f"{near} of the threshold.",
+        f"{near} of the threshold. The true SNR averaged over the free cells within r of each "
+        f"cell (an oracle that knows the map but not its finest structure) agrees on, for "
+        f"r = {smooth}; {samples} samples are one per {_spacing(place, samples):.1f} m "
+        f"square of free area.",
     ]
     return "\n".join(rows)
+
+
+def local_mean(place: Place, radius: float) -> NDArray[np.float64]:
+    """The SNR (dB) averaged over the free cells within ``radius`` (m) of each cell centre."""
+    from scipy import ndimage
+
+    cell = place.grid.cell
+    n = int(radius / cell)
+    off = np.arange(-n, n + 1) * cell
+    disk = ((off[:, None] ** 2 + off[None, :] ** 2) <= radius**2 + 1e-9).astype(float)
+    free = place.free.astype(float)
+    num = ndimage.convolve(np.where(place.free, place.snr, 0.0), disk, mode="constant")
+    den = ndimage.convolve(free, disk, mode="constant")
+    return np.asarray(num / np.maximum(den, 1.0))
+
+
+def _spacing(place: Place, samples: int) -> float:
+    """The side of the square each of ``samples`` samples spreads over, on the free area."""
+    return float(np.sqrt(place.free.sum() * place.grid.cell**2 / samples))
 
 
 def main() -> None:
@@ -251,7 +285,7 @@ def main() -> None:
         place = load_place(MAPS[name])
         scores = bench_place(place, args.draws, args.samples, args.seed, args.shifts)
         for shift in args.shifts:
-            print(table(place, shift, place.tx_power, scores[shift]))
+            print(table(place, shift, place.tx_power, scores[shift], args.samples))
             print()
     print(f"load average {os.getloadavg()[0]:.2f}")
 

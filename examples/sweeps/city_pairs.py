@@ -4,6 +4,7 @@ obstacle-aware against plain learning on the time connected in mode 1.
     commfield sweep examples/sweeps/city-comparison.toml --workers 2 --out out/city-comparison
     python examples/sweeps/city_pairs.py out/city-comparison
     python examples/sweeps/city_pairs.py out/city-comparison out/city-rho   # + city-rho.toml
+    python examples/sweeps/city_pairs.py --select out/city-rho-select      # the preset's rho
 
 Prints a Markdown table. For each learning variant (``learning.obstacle_aware``) and each
 metric: the share of the 20 paired realisations (same seed) on which aware is better than
@@ -13,8 +14,9 @@ its 95 % Student-t interval and the two-sided Wilcoxon signed-rank p
 Pi(t)/|W_free| at an earlier time t is read off each run's curve (held at its last value
 after an early end). Then the aware planner with obstacle-aware learning against plain
 learning, paired by seed, and the robot positions inside obstacles over every recorded step.
-With a second directory (the sweep of ``city-rho.toml``: aware with rho = 0 on the same
-realisations), also aware with rho = 0 against oblivious (obstacle-aware learning).
+With a second directory (the sweep of ``city-rho.toml``: aware with other rho on the same
+realisations), also aware at each of those rho against oblivious (obstacle-aware learning).
+``--select`` prints instead the validation table behind the city preset's rho = 10.
 """
 
 from __future__ import annotations
@@ -59,27 +61,64 @@ def _row(label: str, d: Any, better: Any) -> str:
 
 
 def _rho_rows(df: Any, rho_out: str) -> list[str]:
-    """Aware with rho = 0 (the sweep of city-rho.toml) against oblivious, paired by seed."""
+    """Aware at each rho of the sweep of city-rho.toml against oblivious, paired by seed."""
     rd = load_results(rho_out).to_pandas()
-    a = rd[(rd["strategy"] == "aware") & (rd["controller.rho"] == 0.0)].set_index("seed")
     sel = df[(df[AXIS] == True) & (df["strategy"] == "oblivious")]  # noqa: E712
-    o = sel.set_index("seed")
-    common = a.index.intersection(o.index).sort_values()
-    a, o = a.loc[common], o.loc[common]
-    va, vo = a["mean_P_free_T"].to_numpy(), o["mean_P_free_T"].to_numpy()
-    ca, co = a["connected_share.mean"].to_numpy(), o["connected_share.mean"].to_numpy()
-    rows = [
-        _row("Pi(T)/\\|W_free\\|, oblivious - aware with rho = 0", vo - va, va < vo),
-        _row("time connected, aware with rho = 0 - oblivious", ca - co, ca > co),
-    ]
-    for name, v in (
-        ("Pi(T)/\\|W_free\\|, aware with rho = 0", va),
-        ("time connected, aware with rho = 0", ca),
-        ("mode-1 time connected, aware with rho = 0", a["connected_share_mode1.mean"].to_numpy()),
-    ):
-        _, mean, ci = mean_ci(v)
-        rows.append(f"| {name} | | {mean:.4f} ± {ci:.4f} | |")
+    o_all = sel.set_index("seed")
+    rows: list[str] = []
+    for rho in sorted(rd["controller.rho"].unique()):
+        a = rd[(rd["strategy"] == "aware") & (rd["controller.rho"] == rho)].set_index("seed")
+        common = a.index.intersection(o_all.index).sort_values()
+        a, o = a.loc[common], o_all.loc[common]
+        va, vo = a["mean_P_free_T"].to_numpy(), o["mean_P_free_T"].to_numpy()
+        ca, co = a["connected_share.mean"].to_numpy(), o["connected_share.mean"].to_numpy()
+        who = f"aware with rho = {rho:g}"
+        rows += [
+            _row(f"Pi(T)/\\|W_free\\|, oblivious - {who}", vo - va, va < vo),
+            _row(f"time connected, {who} - oblivious", ca - co, ca > co),
+        ]
+        for name, v in (
+            (f"Pi(T)/\\|W_free\\|, {who}", va),
+            (f"time connected, {who}", ca),
+            (f"mode-1 time connected, {who}", a["connected_share_mode1.mean"].to_numpy()),
+        ):
+            _, mean, ci = mean_ci(v)
+            rows.append(f"| {name} | | {mean:.4f} ± {ci:.4f} | |")
     return rows
+
+
+def select(out: str) -> int:
+    """The table behind the city preset's rho (the sweep of city-rho-select.toml): for each
+    rho, aware's mean Pi(T)/|W_free| and time connected, and its paired comparison with
+    oblivious; the last line names the rho with the lowest mean Pi(T)/|W_free|."""
+    df = load_results(out).to_pandas()
+    o = df[(df["strategy"] == "oblivious")].drop_duplicates("seed").set_index("seed")
+    lines = [
+        "| rho | Pi(T)/\\|W_free\\| of aware | time connected | "
+        "pairs aware better than oblivious | mean oblivious - aware ± 95 % CI | Wilcoxon p |",
+        "|---|---|---|---|---|---|",
+    ]
+    means: dict[float, float] = {}
+    for rho in sorted(df["controller.rho"].unique()):
+        a = df[(df["strategy"] == "aware") & (df["controller.rho"] == rho)].set_index("seed")
+        common = a.index.intersection(o.index).sort_values()
+        va = a.loc[common, "mean_P_free_T"].to_numpy()
+        vo = o.loc[common, "mean_P_free_T"].to_numpy()
+        means[float(rho)] = float(va.mean())
+        n, mean, ci = mean_ci(vo - va)
+        _, p_w = paired_tests(vo - va)
+        conn = float(a.loc[common, "connected_share.mean"].mean())
+        lines.append(
+            f"| {rho:g} | {va.mean():.4f} | {conn:.3f} | {int(np.sum(va < vo))}/{n} "
+            f"| {mean:+.4f} ± {ci:.4f} | {p_w:.2g} |"
+        )
+    conn_o = float(o["connected_share.mean"].mean())
+    print("\n".join(lines))
+    print(
+        f"\noblivious: Pi(T)/|W_free| {o['mean_P_free_T'].mean():.4f}, time connected {conn_o:.3f}"
+    )
+    print(f"lowest mean Pi(T)/|W_free| of aware: rho = {min(means, key=means.__getitem__):g}")
+    return 0
 
 
 def main(out: str, rho_out: str | None = None) -> int:
@@ -131,4 +170,6 @@ def main(out: str, rho_out: str | None = None) -> int:
 
 
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--select"]:
+        sys.exit(select(sys.argv[2] if len(sys.argv) > 2 else "out/city-rho-select"))
     sys.exit(main(*(sys.argv[1:3] or ["out/city-comparison"])))

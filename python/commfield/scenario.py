@@ -1051,6 +1051,12 @@ class Scenario:
         in the base's street, robot 2 in a shadowed street south-east of it, outside the
         connected region. The robots (0.3 m footprint radius, 2 m/s) move around the
         buildings, and their controllers evaluate Eq. (9) at their exact positions.
+
+        The connectivity weight is rho = 10, not the paper's 10^4: it was selected on 20
+        validation realisations of this map (``examples/sweeps/city-rho-select.toml``,
+        root seed 7001, rho in {0, 10, 100, 1000, 10^4}) as the value with the lowest mean
+        Pi(T)/|W_free|; the comparison sweep (``city-comparison.toml``) runs on other
+        realisations (root seed 9001).
         """
         return cls.from_dict(
             {
@@ -1059,7 +1065,7 @@ class Scenario:
                 "obstacles": {"kind": "map"},
                 "learning": {"n_samples": 200},
                 "robots": {"start": [[-45.5, 10.5], [-27.5, -37.5]], "footprint": 0.3},
-                "controller": {"speed_limit": 2.0, "lambda_eval": "exact"},
+                "controller": {"speed_limit": 2.0, "lambda_eval": "exact", "rho": 10.0},
                 "run": {"T": 300.0},
             }
         )
