@@ -21,7 +21,13 @@ its gradient and f of Eq. 9 with each step's P_l, and how often a component of f
 sign), then robot-steps/s with "exact" and with "interpolated", in the Python-driven loop
 and in the kernel alone (all mode 1), in the same run.
 
-Usage: ``python bench/bench_mission.py [--quick] [--lambda-eval]``. A benchmark, not a
+``--matrix [N ...]`` measures robot-steps/s of the kernel alone (all mode 1) and of the
+Python-driven loop, with obstacles (an 8 x 8 lattice of blocks, obstacle-aware channel
+model, occluded sensing) and in free space, exact and interpolated lambda-bar, for 1, 2, 4,
+..., 128 robots on 200^2 and 1000^2 cells, with the ratios obstacles / free and exact /
+interpolated measured in the same run (interleaved, short runs of ``--steps`` robot-steps).
+
+Usage: ``python bench/bench_mission.py [--quick] [--lambda-eval] [--matrix [N ...]]``. A benchmark, not a
 test: it asserts nothing about time.
 """
 
@@ -47,6 +53,7 @@ from numpy_mission import NumpyMission
 
 import commfield.simulation as sim
 from commfield.scenario import Scenario
+from commfield.strategies import CommunicationAware
 
 
 def kernel_alone(
@@ -58,13 +65,7 @@ def kernel_alone(
     best = np.inf
     steps = 0
     for _ in range(repeat):
-        cfg = sim.mission_config(sc)
-        cfg.n_steps = n_steps
-        cfg.eps1 = 0.0
-        cfg.record_every = max(1, n_steps // 10_000)
-        m = core.Mission(world.grid._core, cfg)
-        m.set_field(world.field)
-        m.set_snr(world.truth.snr_db, sc.channel.threshold)
+        m = _mission_for(world, n_steps)
         m.set_connectivity(
             world.lambda_bar, world.lambda_grad[..., 0].copy(), world.lambda_grad[..., 1].copy()
         )
@@ -95,6 +96,29 @@ def kernel_alone(
     return dict(
         seconds=best, robot_steps=steps * sc.n_robots, mode1_share=float((modes == 1).mean())
     )
+
+
+def _mission_for(world: Any, n_steps: int) -> Any:
+    """The kernel as ``commfield.simulation.run`` builds it for ``world.scenario`` (field,
+    true SNR and, with obstacles, the motion, occlusion, links and free cells), running
+    ``n_steps`` steps with eps1 = 0 (a mode-1 robot stalls only where f = 0)."""
+    base = sim.mission_config
+
+    def config(sc: Scenario, c: Any = None) -> Any:
+        c = base(sc, c)
+        c.n_steps = n_steps
+        c.eps1 = 0.0
+        c.record_every = max(1, n_steps // 10_000)
+        return c
+
+    saved = sim._kernel
+    sim.mission_config = config
+    sim._kernel = lambda: (core.MissionConfig, core.Mission)
+    try:
+        return sim._build_mission(world.scenario, world, CommunicationAware())
+    finally:
+        sim.mission_config = base
+        sim._kernel = saved
 
 
 class TimedMission(core.Mission):  # type: ignore[misc]
@@ -364,6 +388,131 @@ def robots_main(counts: list[int], T: float) -> int:
     return 0
 
 
+MATRIX_COUNTS = (1, 2, 4, 8, 16, 32, 64, 128)
+
+
+def matrix_scenario(cells: int, obstacles: bool) -> Scenario:
+    """The paper's scenario on ``cells`` x ``cells`` cells of 0.5 m (200: the paper's own
+    W and base; else W = cells / 2 m square, the base in its middle, K_PL = 75 dB as in
+    :func:`big_scenario`), the channel learnt (MLE, dense kriging) from 200 samples on
+    either grid, so that an exact evaluation costs the same M on both. ``obstacles``: an
+    8 x 8 lattice of 10 m high square blocks, 0.4 of the pitch wide (16 % of W), the base in
+    a street; the channel model is then obstacle-aware (NLOS, diffraction and obstructed
+    length as trend covariates), sensing occluded, robots of 0.3 m footprint radius."""
+    size = cells * 0.5
+    over: dict[str, Any] = {"workspace.size": [size, size], "learning.n_samples": 200}
+    if cells != 200:
+        over.update({"channel.base": [size / 2, size / 2], "channel.K_PL": 75.0})
+    if obstacles:
+        pitch = size / 8
+        lo, hi = 0.3 * pitch, 0.7 * pitch
+        over["obstacles.shapes"] = [
+            {
+                "rect": [i * pitch + lo, j * pitch + lo, i * pitch + hi, j * pitch + hi],
+                "height": 10.0,
+            }
+            for i in range(8)
+            for j in range(8)
+        ]
+        over["robots.footprint"] = 0.3
+        # In the streets (the runs move them: lattice_starts).
+        over["robots.start"] = [[pitch, pitch], [size - pitch, size - pitch]]
+    return Scenario.paper().replace(**over)
+
+
+def lattice_starts(world: Any, n_robots: int) -> list[list[float]]:
+    """``n_robots`` start positions on the centres of a k x k lattice over W (k =
+    ceil(sqrt(n))), row by row; with obstacles each moves to the nearest cell centre free
+    for the robot's footprint."""
+    sc = world.scenario
+    k = int(np.ceil(np.sqrt(n_robots)))
+    (x0, y0), (w, h) = sc.workspace.origin, sc.workspace.size
+    pts = np.array(
+        [[x0 + (i + 0.5) * w / k, y0 + (j + 0.5) * h / k] for i in range(k) for j in range(k)]
+    )[:n_robots]
+    if world.obstacles is None:
+        return pts.tolist()
+    from commfield.paths import free_space_mask
+
+    blocked = free_space_mask(world.grid, world.obstacles.heights, 0.0, sc.robots.footprint)
+    free = world.grid.centers().reshape(-1, 2)[~np.asarray(blocked).reshape(-1)]
+    near = np.argmin(((pts[:, None, :] - free[None, :, :]) ** 2).sum(axis=2), axis=1)
+    return free[near].tolist()
+
+
+def matrix_main(counts: list[int], steps: int, repeat: int, loop: bool) -> int:
+    """``--matrix``: robot-steps/s of the kernel alone (and of the Python-driven loop) with
+    obstacles and in free space, exact and interpolated lambda-bar, for ``counts`` robots on
+    200^2 and 1000^2 cells; each case runs ``max(20, steps // N)`` steps; the four variants
+    of one (grid, N) are measured interleaved, best of ``repeat``."""
+    import os
+
+    print(f"# load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} at start", flush=True)
+    head = "| grid | robots | steps | lambda-bar | free /s | obstacles /s | obstacles / free |"
+    rows: list[str] = []
+    ratio_rows: list[str] = []
+    for cells in (200, 1000):
+        worlds = {}
+        for obst in (False, True):
+            t0 = time.perf_counter()
+            worlds[obst] = sim.build_world(matrix_scenario(cells, obst))
+            print(
+                f"# {cells}^2 {'obstacles' if obst else 'free space'}: world built in "
+                f"{time.perf_counter() - t0:.1f} s",
+                flush=True,
+            )
+        for n in counts:
+            n_steps = max(20, steps // n)
+            rate: dict[tuple[str, bool, str], float] = {}
+            for _ in range(repeat):
+                for obst in (False, True):
+                    w0 = worlds[obst]
+                    for mode in ("interpolated", "exact"):
+                        sc = w0.scenario.replace(
+                            **{
+                                "robots.start": lattice_starts(w0, n),
+                                "controller.lambda_eval": mode,
+                                "run.T": n_steps * w0.scenario.run.dt,
+                            }
+                        )
+                        w = dataclasses.replace(w0, scenario=sc)
+                        res = {"kernel": kernel_alone(w, n_steps, 1, exact=mode == "exact")}
+                        if loop:
+                            res["loop"] = loop_rate(sc, 1, world=w)
+                        for what, r in res.items():
+                            v = r["robot_steps"] / r["seconds"]
+                            key = (what, obst, mode)
+                            rate[key] = max(rate.get(key, 0.0), v)
+            for what in ("kernel", "loop") if loop else ("kernel",):
+                for mode in ("interpolated", "exact"):
+                    f, o = rate[(what, False, mode)], rate[(what, True, mode)]
+                    rows.append(
+                        f"| {cells}² | {n} | {n_steps} | {what}, {mode} | {f:,.0f} | {o:,.0f} "
+                        f"| {o / f:.2f} |"
+                    )
+                ratio_rows.append(
+                    f"| {cells}² | {n} | {what} | "
+                    + " | ".join(
+                        f"{rate[(what, obst, 'exact')] / rate[(what, obst, 'interpolated')]:.3f}"
+                        for obst in (False, True)
+                    )
+                    + " |"
+                )
+            print("\n".join(rows[-(4 if loop else 2) :]), flush=True)
+    print()
+    print("robot-steps/s (best of the repeats), obstacles / free measured in the same run:")
+    print(head)
+    print("|---|---|---|---|---|---|---|")
+    print("\n".join(rows))
+    print()
+    print("exact / interpolated, the same run:")
+    print("| grid | robots | rate of | free space | obstacles |")
+    print("|---|---|---|---|---|")
+    print("\n".join(ratio_rows))
+    print(f"# load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} at the end")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs, one repetition")
@@ -381,8 +530,27 @@ def main(argv: list[str] | None = None) -> int:
         "(default 1 2 4 8 16 32 64 128)",
     )
     ap.add_argument("--T", type=float, default=30.0, help="--robots: mission length (s)")
+    ap.add_argument(
+        "--matrix",
+        nargs="*",
+        type=int,
+        metavar="N",
+        help="only robot-steps/s with obstacles vs free space and exact vs interpolated "
+        "lambda-bar on 200^2 and 1000^2 cells, for these robot counts (default 1 2 4 ... 128)",
+    )
+    ap.add_argument(
+        "--steps",
+        type=int,
+        default=4000,
+        help="--matrix: robot-steps per case (max(20, steps // N) steps)",
+    )
+    ap.add_argument("--no-loop", action="store_true", help="--matrix: the kernel alone")
     args = ap.parse_args(argv)
     quick = args.quick
+    if args.matrix is not None:
+        return matrix_main(
+            args.matrix or list(MATRIX_COUNTS), args.steps, 1 if quick else 2, not args.no_loop
+        )
     if args.lambda_eval:
         return lambda_eval_main(quick)
     if args.robots is not None:

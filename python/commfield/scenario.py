@@ -620,15 +620,19 @@ class ControllerSection(_Section):
         "s",
         gt=0,
     )
+    # Written to every scenario's TOML (not hidden): the default was "interpolated" before,
+    # so a scenario text without the key names an interpolated run, never an exact one,
+    # and the run ids (the TOML's hash) of the two never coincide.
     lambda_eval: str = _param(
-        "interpolated",
+        "exact",
         "how Eq. (9) gets lambda-bar and its gradient at a robot: 'exact' = the robot's "
         "channel model (its latest, with online learning) at its position each step; "
-        "'interpolated' = bilinear interpolation of the cell-centre maps (faster; the "
-        "paper run's choice, its error in README.md). Planners on the learned channel only",
+        "'interpolated' = bilinear interpolation of the cell-centre maps (the faster "
+        "option, 6-10x more robot-steps/s; its error in README.md). Planners on the "
+        "learned channel only (oblivious, oracle and the waypoint strategies use their "
+        "own maps either way)",
         kind="str",
         choices=("exact", "interpolated"),
-        hidden=True,
     )
 
 
@@ -1059,7 +1063,7 @@ class Scenario:
                 "obstacles": {"kind": "map"},
                 "learning": {"n_samples": 200},
                 "robots": {"start": [[-45.5, 10.5], [-27.5, -37.5]], "footprint": 0.3},
-                "controller": {"speed_limit": 2.0, "lambda_eval": "exact"},
+                "controller": {"speed_limit": 2.0},
                 "run": {"T": 300.0},
             }
         )

@@ -389,12 +389,16 @@ def test_bad_input_names_the_value() -> None:
 
 def test_scenario_key_defaults_and_toml() -> None:
     sc = Scenario.paper()
-    assert sc.controller.lambda_eval == "interpolated"
-    # At its default the key is not written: earlier scenarios keep their TOML and run ids.
-    assert "lambda_eval" not in sc.to_toml()
-    ex = sc.replace(**{"controller.lambda_eval": "exact"})
-    assert 'lambda_eval = "exact"' in ex.to_toml(comments=False)
-    assert Scenario.from_toml(ex.to_toml()) == ex
+    assert sc.controller.lambda_eval == "exact"
+    assert Scenario.city().controller.lambda_eval == "exact"
+    # Written at either value: a scenario text from before the default changed (no key, an
+    # interpolated run) never has the run id of an exact run.
+    assert 'lambda_eval = "exact"' in sc.to_toml(comments=False)
+    it = sc.replace(**{"controller.lambda_eval": "interpolated"})
+    assert 'lambda_eval = "interpolated"' in it.to_toml(comments=False)
+    old = sc.to_toml(comments=False).replace('lambda_eval = "exact"\n', "")
+    assert "lambda_eval" not in old and old != sc.to_toml(comments=False)
+    assert Scenario.from_toml(it.to_toml()) == it
     assert Scenario.from_toml(sc.to_toml()) == sc
 
 
@@ -437,7 +441,7 @@ def _run_spied(
 
 
 def test_exact_scenario_gives_each_robot_its_model(monkeypatch: pytest.MonkeyPatch) -> None:
-    sc = _small(**{"controller.lambda_eval": "exact"})
+    sc = _small()  # exact is the default
     world = sim.build_world(sc)
     run_e, m = _run_spied(monkeypatch, sc, world=world)
     assert [r for r, _ in m.calls] == [0, 1]
@@ -447,7 +451,7 @@ def test_exact_scenario_gives_each_robot_its_model(monkeypatch: pytest.MonkeyPat
     for name in ("oblivious", "oracle"):
         _, mo = _run_spied(monkeypatch, sc.replace(strategy=name), name, world)
         assert mo.calls == [] and mo.lambda_eval(0) == "interpolated"
-    # The default scenario runs interpolated, and the two runs differ.
+    # The faster option, named: interpolated maps, and the two runs differ.
     sc_i = sc.replace(**{"controller.lambda_eval": "interpolated"})
     run_i, mi = _run_spied(monkeypatch, sc_i, world=world)
     assert mi.calls == [] and mi.lambda_eval(0) == "interpolated"

@@ -76,6 +76,8 @@ def _start_control_norm(world) -> float:
         np.ascontiguousarray(world.lambda_grad[..., 0]),
         np.ascontiguousarray(world.lambda_grad[..., 1]),
     )
+    if sc.controller.lambda_eval == "exact":  # as the run's controller evaluates it
+        m.set_connectivity_model(world.model, sc.channel.threshold)
     start = np.array(sc.robots.start)
     m.set_robots(start, np.ones(len(start), dtype=np.int32), start)
     return float(np.linalg.norm(m.control(1)))
