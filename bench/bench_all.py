@@ -385,7 +385,8 @@ def mission_rows(quick: bool) -> list[Row]:
     from commfield.scenario import Scenario
 
     rows: list[Row] = []
-    paper = Scenario.paper()
+    # The NumPy kernel has the interpolated lambda-bar only: the core runs it too.
+    paper = Scenario.paper().replace(**{"controller.lambda_eval": "interpolated"})
     T = 20.0 if quick else 60.0
     short = paper.replace(**{"run.T": T})
     log(f"mission loop, paper T = {T:g} s: core vs NumPy")

@@ -14,6 +14,9 @@ Measured in one run, on this machine:
 (d) a 16-robot, 1000 x 1000-cell scenario (500 m x 500 m at h = 0.5 m) through the core,
     both the Python-driven loop and the kernel alone.
 
+(a)-(d) and ``--robots`` run the interpolated lambda-bar (``controller.lambda_eval =
+"interpolated"``; the NumPy kernel has no other), ``--matrix`` both.
+
 ``--lambda-eval`` measures instead how Eq. (9) gets lambda-bar at a robot
 (``controller.lambda_eval``), on the paper's scenario (seed 36): the interpolated maps'
 error against the exact channel model along the paper run's robot positions (lambda-bar,
@@ -337,6 +340,7 @@ def big_scenario(T: float, n_robots: int = 16) -> Scenario:
     starts = [[float(x), float(y)] for x in g for y in g][:n_robots]
     return Scenario.paper().replace(
         **{
+            "controller.lambda_eval": "interpolated",  # as (a)-(c); --matrix measures exact
             "workspace.size": [500.0, 500.0],
             "channel.base": [250.0, 250.0],
             "channel.K_PL": 75.0,
@@ -556,7 +560,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.robots is not None:
         return robots_main(args.robots or [1, 2, 4, 8, 16, 32, 64, 128], args.T)
     repeat = 1 if quick else 3
-    paper = Scenario.paper()
+    # NumpyMission evaluates Eq. (9) from the maps only (no set_connectivity_model): the
+    # core runs the interpolated option too, so that (a)-(d) compare the same work.
+    paper = Scenario.paper().replace(**{"controller.lambda_eval": "interpolated"})
     rows: list[tuple[str, dict[str, Any]]] = []
 
     def report(name: str, res: dict[str, Any]) -> None:

@@ -621,8 +621,8 @@ class ControllerSection(_Section):
         gt=0,
     )
     # Written to every scenario's TOML (not hidden): the default was "interpolated" before,
-    # so a scenario text without the key names an interpolated run, never an exact one,
-    # and the run ids (the TOML's hash) of the two never coincide.
+    # so every TOML written then (no key) ran interpolated, and an exact run's run id (the
+    # TOML's hash) never equals one of those: a sweep resumed on old rows reruns them.
     lambda_eval: str = _param(
         "exact",
         "how Eq. (9) gets lambda-bar and its gradient at a robot: 'exact' = the robot's "
