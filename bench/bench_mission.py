@@ -444,7 +444,9 @@ def lattice_starts(world: Any, n_robots: int) -> list[list[float]]:
     return free[near].tolist()
 
 
-def matrix_main(counts: list[int], steps: int, repeat: int, loop: bool) -> int:
+def matrix_main(
+    counts: list[int], steps: int, repeat: int, loop: bool, grids: tuple[int, ...] = (200, 1000)
+) -> int:
     """``--matrix``: robot-steps/s of the kernel alone (and of the Python-driven loop) with
     obstacles and in free space, exact and interpolated lambda-bar, for ``counts`` robots on
     200^2 and 1000^2 cells; each case runs ``max(20, steps // N)`` steps; the four variants
@@ -455,7 +457,7 @@ def matrix_main(counts: list[int], steps: int, repeat: int, loop: bool) -> int:
     head = "| grid | robots | steps | lambda-bar | free /s | obstacles /s | obstacles / free |"
     rows: list[str] = []
     ratio_rows: list[str] = []
-    for cells in (200, 1000):
+    for cells in grids:
         worlds = {}
         for obst in (False, True):
             t0 = time.perf_counter()
@@ -549,11 +551,22 @@ def main(argv: list[str] | None = None) -> int:
         help="--matrix: robot-steps per case (max(20, steps // N) steps)",
     )
     ap.add_argument("--no-loop", action="store_true", help="--matrix: the kernel alone")
+    ap.add_argument(
+        "--cells",
+        nargs="+",
+        type=int,
+        default=[200, 1000],
+        help="--matrix: grids of this many cells a side (default 200 1000)",
+    )
     args = ap.parse_args(argv)
     quick = args.quick
     if args.matrix is not None:
         return matrix_main(
-            args.matrix or list(MATRIX_COUNTS), args.steps, 1 if quick else 2, not args.no_loop
+            args.matrix or list(MATRIX_COUNTS),
+            args.steps,
+            1 if quick else 2,
+            not args.no_loop,
+            tuple(args.cells),
         )
     if args.lambda_eval:
         return lambda_eval_main(quick)
