@@ -290,8 +290,9 @@ class CommunicationAware(Strategy):
             return None
         if robot >= len(ctx.channel_models) or ctx.channel_models[robot] is None:
             raise ValueError(
-                'controller.lambda_eval = "exact" needs the robots\' channel models in '
-                f"ctx.channel_models; robot {robot} has none"
+                'controller.lambda_eval = "exact" (the default) needs the robots\' channel '
+                f"models in ctx.channel_models; robot {robot} has none (a Context with maps "
+                'only: set controller.lambda_eval = "interpolated")'
             )
         return ctx.channel_models[robot]
 

@@ -93,6 +93,8 @@ def setup():
             "controller.varsigma": 0.1,
             "controller.stall_window": 2.0,
             "controller.stall_distance": 0.5,
+            # The planner gets hand-made maps and no channel model: Eq. (9) reads the maps.
+            "controller.lambda_eval": "interpolated",
         }
     )
     grid = cf.Grid(sc.workspace.size, sc.workspace.cell)
@@ -315,6 +317,8 @@ def two_patch_mission(rule: str, T: float = 150.0):
             "controller.speed_limit": 1.0,
             "controller.switching": rule,
             "links.kind": "never",
+            # lambda-bar is the constructed logistic map (no channel model): interpolated.
+            "controller.lambda_eval": "interpolated",
         }
     )
     g = cf.Grid(sc.workspace.size, sc.workspace.cell)
