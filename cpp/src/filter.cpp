@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 
 #include "commfield/validation.hpp"
@@ -206,8 +207,11 @@ LocalAssessments::LocalAssessments(const Grid& g, double P0, int n_maps, int n_r
   waiting_.resize(static_cast<std::size_t>(n_maps));
   if (n_maps > 1)
     ring_.resize(static_cast<std::size_t>(batch) * static_cast<std::size_t>(n_robots));
-  if (n_maps > 1 && order == Order::Regrouped)
-    groups_.resize(static_cast<std::size_t>(n_maps) * static_cast<std::size_t>(n_robots));
+  if (n_maps > 1 && order == Order::Regrouped) {
+    words_ = (static_cast<std::size_t>(batch) + 63) / 64;
+    masks_.assign(static_cast<std::size_t>(n_maps) * static_cast<std::size_t>(n_robots) * words_, 0);
+    sender_box_.resize(static_cast<std::size_t>(n_robots));
+  }
 }
 
 LocalAssessments::Box LocalAssessments::box_of(const Disk& disk) {
@@ -228,6 +232,18 @@ LocalAssessments::Box LocalAssessments::box_of(const Disk& disk) {
   return b;
 }
 
+void LocalAssessments::widen(Box& b, const Box& o) {
+  if (o.i1 < o.i0) return;
+  if (b.i1 < b.i0) {
+    b = o;
+    return;
+  }
+  b.i0 = std::min(b.i0, o.i0);
+  b.i1 = std::max(b.i1, o.i1);
+  b.j0 = std::min(b.j0, o.j0);
+  b.j1 = std::max(b.j1, o.j1);
+}
+
 void LocalAssessments::observe(int m, const Disk& disk, double dt) {
   run_all(m);  // anything waiting comes first
   const auto rows = disk.rows();
@@ -237,53 +253,68 @@ void LocalAssessments::observe(int m, const Disk& disk, double dt) {
 
 void LocalAssessments::begin_step() {
   if (ring_.empty()) return;
+  ++step_;
   if (++step_in_batch_ == batch_) {
-    if (order_ == Order::Regrouped)
+    if (order_ == Order::Regrouped) {
       fuse_all();
-    else
+      std::fill(sender_box_.begin(), sender_box_.end(), Box{});
+    } else {
       for (int m = 0; m < size(); ++m) run_all(m);
+    }
     step_in_batch_ = 0;
   }
+}
+
+LocalAssessments::Stamp& LocalAssessments::stamp_of(int j) {
+  return ring_[static_cast<std::size_t>(step_in_batch_) * static_cast<std::size_t>(n_robots_) +
+               static_cast<std::size_t>(j)];
 }
 
 void LocalAssessments::post(int j, const Disk& disk) {
   if (ring_.empty()) throw std::logic_error("LocalAssessments::post: one map takes observe()");
   if (step_in_batch_ < 0) throw std::logic_error("LocalAssessments::post before begin_step");
-  Stamp& s = ring_[static_cast<std::size_t>(step_in_batch_) * static_cast<std::size_t>(n_robots_) +
-                   static_cast<std::size_t>(j)];
+  Stamp& s = stamp_of(j);
   const auto rows = disk.rows();
   s.rows.assign(rows.begin(), rows.end());
   s.psi.assign(disk.psi(), disk.psi() + disk.n_cells());
   s.box = box_of(disk);
+  s.step = step_;
+  s.dt = std::numeric_limits<double>::quiet_NaN();  // no receiver yet
+  if (order_ == Order::Regrouped) widen(sender_box_[static_cast<std::size_t>(j)], s.box);
 }
 
 void LocalAssessments::receive(int m, int j, double dt) {
+  Stamp& s = stamp_of(j);
+  if (s.step != step_)
+    throw std::logic_error("LocalAssessments::receive: robot " + str(j) +
+                           " posted no disk this step");
+  if (s.psi.empty()) return;  // an empty disk adds nothing
+  if (order_ == Order::Regrouped) {
+    // One bit per step: a map takes a posted disk once, with the dt every map takes it with.
+    if (std::isnan(s.dt)) {
+      s.dt = dt;
+    } else if (dt != s.dt) {
+      throw std::logic_error("LocalAssessments::receive: robot " + str(j) +
+                             "'s disk of this step was received with dt = " + str(s.dt) +
+                             ", got dt = " + str(dt) + " for map " + str(m));
+    }
+    std::uint64_t& w = mask(m, j)[static_cast<std::size_t>(step_in_batch_) / 64];
+    const std::uint64_t bit = std::uint64_t{1} << (step_in_batch_ % 64);
+    if (w & bit)
+      throw std::logic_error("LocalAssessments::receive: map " + str(m) + " took robot " +
+                             str(j) + "'s disk of this step already");
+    w |= bit;
+    return;
+  }
   const std::size_t slot =
       static_cast<std::size_t>(step_in_batch_) * static_cast<std::size_t>(n_robots_) +
       static_cast<std::size_t>(j);
-  const Stamp& s = ring_[slot];
-  if (s.psi.empty()) return;  // an empty disk adds nothing
-  if (order_ == Order::Regrouped) {
-    Group& g = group(m, j);
-    if (g.items.empty()) {
-      g.box = s.box;
-    } else {
-      g.box.i0 = std::min(g.box.i0, s.box.i0);
-      g.box.i1 = std::max(g.box.i1, s.box.i1);
-      g.box.j0 = std::min(g.box.j0, s.box.j0);
-      g.box.j1 = std::max(g.box.j1, s.box.j1);
-    }
-    g.cells += static_cast<long>(s.psi.size());
-    g.items.push_back({slot, dt});
-    return;
-  }
   waiting_[static_cast<std::size_t>(m)].push_back({slot, dt});
 }
 
-void LocalAssessments::apply(int m, const Item& item) const {
-  const Stamp& s = ring_[item.slot];
+void LocalAssessments::apply(int m, const Stamp& s, double dt) const {
   add_disk_information(info_[static_cast<std::size_t>(m)].data(), grid_.ny(), s.rows.data(),
-                       s.rows.size(), s.psi.data(), item.dt);
+                       s.rows.size(), s.psi.data(), dt);
 }
 
 void LocalAssessments::run_all(int m) const {
@@ -292,33 +323,32 @@ void LocalAssessments::run_all(int m) const {
     return;
   }
   auto& w = waiting_[static_cast<std::size_t>(m)];
-  for (const Item& it : w) apply(m, it);
+  for (const Item& it : w) apply(m, ring_[it.slot], it.dt);
   w.clear();
 }
+
+namespace {
+// Calls fn(t) for each set bit t of the words, in increasing t.
+template <class Fn>
+void for_each_bit(const std::uint64_t* words, std::size_t n_words, Fn&& fn) {
+  for (std::size_t w = 0; w < n_words; ++w)
+    for (std::uint64_t b = words[w]; b != 0; b &= b - 1)
+      fn(static_cast<int>(w * 64) + __builtin_ctzll(b));
+}
+}  // namespace
 
 void LocalAssessments::run_reaching(int m, const Box& region) const {
   if (order_ == Order::Regrouped) {  // any order: just the updates that reach the region
     for (int j = 0; j < n_robots_; ++j) {
-      Group& g = group(m, j);
-      if (g.items.empty() || !g.box.overlaps(region)) continue;
-      std::size_t keep = 0;
-      Box box;
-      long cells = 0;
-      for (const Item& it : g.items) {
-        const Stamp& s = ring_[it.slot];
-        if (s.box.overlaps(region)) {
-          apply(m, it);
-          continue;
-        }
-        box = keep == 0 ? s.box
-                        : Box{std::min(box.i0, s.box.i0), std::max(box.i1, s.box.i1),
-                              std::min(box.j0, s.box.j0), std::max(box.j1, s.box.j1)};
-        cells += static_cast<long>(s.psi.size());
-        g.items[keep++] = it;
-      }
-      g.items.resize(keep);
-      g.box = box;
-      g.cells = cells;
+      if (!sender_box_[static_cast<std::size_t>(j)].overlaps(region)) continue;
+      std::uint64_t* bits = mask(m, j);
+      for_each_bit(bits, words_, [&](int t) {
+        const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
+                               static_cast<std::size_t>(j)];
+        if (!s.box.overlaps(region)) return;
+        apply(m, s, s.dt);
+        bits[static_cast<std::size_t>(t) / 64] &= ~(std::uint64_t{1} << (t % 64));
+      });
     }
     return;
   }
@@ -344,54 +374,86 @@ void LocalAssessments::run_reaching(int m, const Box& region) const {
   std::size_t keep = 0;
   for (std::size_t k = 0; k < w.size(); ++k) {
     if (mark_[k])
-      apply(m, w[k]);
+      apply(m, ring_[w[k].slot], w[k].dt);
     else
       w[keep++] = w[k];
   }
   w.resize(keep);
 }
 
+LocalAssessments::Group LocalAssessments::group(int m, int j) const {
+  Group g;
+  g.m = m;
+  g.j = j;
+  for_each_bit(mask(m, j), words_, [&](int t) {
+    const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
+                           static_cast<std::size_t>(j)];
+    widen(g.box, s.box);
+    g.cells += static_cast<long>(s.psi.size());
+    ++g.n;
+  });
+  return g;
+}
+
 bool LocalAssessments::summed(const Group& grp) {
   const long area = static_cast<long>(grp.box.i1 - grp.box.i0 + 1) * (grp.box.j1 - grp.box.j0 + 1);
   // One disk, or disks far apart (a fast robot): the box would cost more than the disks.
-  return grp.items.size() > 1 && area <= 2 * grp.cells;
+  return grp.n > 1 && area <= 2 * grp.cells;
 }
 
-void LocalAssessments::prefetch(int m, const Group& grp) const {
+void LocalAssessments::prefetch(const Group& grp) const {
   // The map rows the group adds to, so that their memory arrives while the group before
-  // is added (with many robots the maps are far larger than any cache).
+  // is added (with many robots the maps are far larger than any cache): the box of a
+  // summed group, else each disk's rows.
   const long ny = grid_.ny();
-  const double* info = info_[static_cast<std::size_t>(m)].data();
-  for (int i = grp.box.i0; i <= grp.box.i1; ++i) {
-    const char* p = reinterpret_cast<const char*>(info + static_cast<long>(i) * ny + grp.box.j0);
-    const char* e = reinterpret_cast<const char*>(info + static_cast<long>(i) * ny + grp.box.j1);
-    for (; p < e; p += 64) __builtin_prefetch(p, 1, 3);
-    __builtin_prefetch(e, 1, 3);
+  const double* info = info_[static_cast<std::size_t>(grp.m)].data();
+  auto rows = [&](int i0, int i1, int j0, int j1) {
+    for (int i = i0; i <= i1; ++i) {
+      const char* p = reinterpret_cast<const char*>(info + static_cast<long>(i) * ny + j0);
+      const char* e = reinterpret_cast<const char*>(info + static_cast<long>(i) * ny + j1);
+      for (; p < e; p += 64) __builtin_prefetch(p, 1, 3);
+      __builtin_prefetch(e, 1, 3);
+    }
+  };
+  if (summed(grp)) {
+    rows(grp.box.i0, grp.box.i1, grp.box.j0, grp.box.j1);
+    return;
   }
+  for_each_bit(mask(grp.m, grp.j), words_, [&](int t) {
+    const Box& b = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
+                         static_cast<std::size_t>(grp.j)]
+                       .box;
+    rows(b.i0, b.i1, b.j0, b.j1);
+  });
 }
 
-void LocalAssessments::fuse(int m, Group& grp) const {
-  const std::size_t n = grp.items.size();
-  if (n == 0) return;
+void LocalAssessments::fuse(const Group& grp) const {
+  if (grp.n == 0) return;
+  const int m = grp.m, j = grp.j;
+  std::uint64_t* bits = mask(m, j);
+  auto stamp = [&](int t) -> const Stamp& {
+    return ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
+                 static_cast<std::size_t>(j)];
+  };
   if (!summed(grp)) {
-    for (const Item& it : grp.items) apply(m, it);
+    for_each_bit(bits, words_, [&](int t) { apply(m, stamp(t), stamp(t).dt); });
   } else {
     const Box& u = grp.box;
     const long w = u.j1 - u.j0 + 1, area = static_cast<long>(u.i1 - u.i0 + 1) * w;
     sum_.assign(static_cast<std::size_t>(area), 0.0);
-    for (const Item& it : grp.items) {
-      const Stamp& s = ring_[it.slot];
-      const double dt = it.dt;
+    for_each_bit(bits, words_, [&](int t) {
+      const Stamp& s = stamp(t);
+      const double dt = s.dt;
       long off = 0;
       for (const DiskRow& r : s.rows) {
         double* S = sum_.data() + static_cast<long>(r.i - u.i0) * w + (r.j0 - u.j0);
         const double* PS = s.psi.data() + off;
         const int len = r.j1 - r.j0;
 #pragma omp simd
-        for (int t = 0; t < len; ++t) S[t] += PS[t] * dt;
+        for (int k = 0; k < len; ++k) S[k] += PS[k] * dt;
         off += len;
       }
-    }
+    });
     // The summed disks onto the map, the box row by row (x + 0 = x where no disk reached).
     const long ny = grid_.ny();
     double* info = info_[static_cast<std::size_t>(m)].data();
@@ -399,42 +461,47 @@ void LocalAssessments::fuse(int m, Group& grp) const {
       double* I = info + static_cast<long>(i) * ny + u.j0;
       const double* S = sum_.data() + static_cast<long>(i - u.i0) * w;
 #pragma omp simd
-      for (long j = 0; j < w; ++j) I[j] += S[j];
+      for (long k = 0; k < w; ++k) I[k] += S[k];
     }
   }
-  grp.items.clear();
-  grp.box = Box{};
-  grp.cells = 0;
+  std::fill(bits, bits + words_, std::uint64_t{0});
 }
 
+namespace {
+bool any_bit(const std::uint64_t* words, std::size_t n) {
+  for (std::size_t w = 0; w < n; ++w)
+    if (words[w]) return true;
+  return false;
+}
+}  // namespace
+
 void LocalAssessments::fuse_map(int m) const {
-  // Sender by sender, each sender's updates in the order received; the next group's map
-  // rows asked for while one is added.
-  int prev = -1;
+  // Sender by sender, each sender's updates in step order; the next group's map rows asked
+  // for while one is added.
+  Group prev;
   for (int j = 0; j < n_robots_; ++j) {
-    Group& g = group(m, j);
-    if (g.items.empty()) continue;
-    if (summed(g)) prefetch(m, g);
-    if (prev >= 0) fuse(m, group(m, prev));
-    prev = j;
+    if (!any_bit(mask(m, j), words_)) continue;
+    const Group g = group(m, j);
+    prefetch(g);
+    fuse(prev);
+    prev = g;
   }
-  if (prev >= 0) fuse(m, group(m, prev));
+  fuse(prev);
 }
 
 void LocalAssessments::fuse_all() const {
   // Sender-major: a sender's disks stay in cache while every map that received them takes
   // their sum; maps in order.
-  int pm = -1, pj = -1;
+  Group prev;
   for (int j = 0; j < n_robots_; ++j)
     for (int m = 0; m < size(); ++m) {
-      Group& g = group(m, j);
-      if (g.items.empty()) continue;
-      if (summed(g)) prefetch(m, g);
-      if (pm >= 0) fuse(pm, group(pm, pj));
-      pm = m;
-      pj = j;
+      if (!any_bit(mask(m, j), words_)) continue;
+      const Group g = group(m, j);
+      prefetch(g);
+      fuse(prev);
+      prev = g;
     }
-  if (pm >= 0) fuse(pm, group(pm, pj));
+  fuse(prev);
 }
 
 const GridMap& LocalAssessments::information(int m) const {
@@ -454,7 +521,7 @@ void LocalAssessments::prefetch(int m, const Disk& disk) const {
 std::size_t LocalAssessments::n_waiting() const {
   std::size_t n = 0;
   for (const auto& w : waiting_) n += w.size();
-  for (const auto& g : groups_) n += g.items.size();
+  for (const std::uint64_t w : masks_) n += static_cast<std::size_t>(__builtin_popcountll(w));
   return n;
 }
 

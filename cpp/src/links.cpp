@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <stdexcept>
 #include <utility>
 
@@ -30,6 +32,24 @@ void LinkConfig::validate() const {
 }
 
 namespace {
+
+// log10(x) within 1e-9 for finite normal x > 0, without a library call.
+inline double approx_log10(double x) {
+  // x = 2^e m with m in [1, 2); ln m = 2 atanh(s), s = (m - 1) / (m + 1) in [0, 1/3): the
+  // series to s^17 leaves < 1e-10 (the next term, 2 s^19 / 19). No branch, so that a loop of
+  // these vectorises.
+  std::uint64_t bits;
+  std::memcpy(&bits, &x, sizeof bits);
+  const double e = static_cast<double>(static_cast<std::int64_t>(bits >> 52) - 1023);
+  bits = (bits & 0x000FFFFFFFFFFFFFULL) | 0x3FF0000000000000ULL;
+  double m;
+  std::memcpy(&m, &bits, sizeof m);
+  const double s = (m - 1.0) / (m + 1.0), s2 = s * s;
+  const double t =
+      1.0 + s2 * (1.0 / 3.0 + s2 * (1.0 / 5.0 + s2 * (1.0 / 7.0 + s2 * (1.0 / 9.0 + s2 * (1.0 / 11.0 + s2 * (1.0 / 13.0 + s2 * (1.0 / 15.0 + s2 * (1.0 / 17.0))))))));
+  return (2.0 * s * t + e * 0.6931471805599453) * 0.4342944819032518;
+}
+
 int counted(int n_robots) {
   require_at_least_one("n_robots", n_robots);
   return n_robots;
@@ -51,20 +71,22 @@ bool LinkModel::pair_linked(const Points& pos, int a, int b, Rng& rng) const {
   switch (kind_) {
     case Kind::Always: return true;
     case Kind::Never: return false;
-    case Kind::Disk:
-    case Kind::Fading: break;
+    case Kind::Disk: break;
+    case Kind::Fading: return fading_linked(pos, a, b, rng.normal());
   }
   const double dx = pos(a, 0) - pos(b, 0), dy = pos(a, 1) - pos(b, 1);
   const double d = std::sqrt(dx * dx + dy * dy);
-  if (kind_ == Kind::Disk) {
-    if (!(d <= cfg_.radius)) return false;
-    return !obstacles_ || obstacles_->between(pos(a, 0), pos(a, 1), pos(b, 0), pos(b, 1),
-                                              radio_, false)
-                              .los;
-  }
+  if (!(d <= cfg_.radius)) return false;
+  return !obstacles_ || obstacles_->between(pos(a, 0), pos(a, 1), pos(b, 0), pos(b, 1),
+                                            radio_, false)
+                            .los;
+}
+
+bool LinkModel::fading_linked(const Points& pos, int a, int b, double z) const {
+  const double dx = pos(a, 0) - pos(b, 0), dy = pos(a, 1) - pos(b, 1);
+  const double d = std::sqrt(dx * dx + dy * dy);
   // Path loss plus a fresh fading draw per pair and step.
-  const double gain =
-      cfg_.K - 10.0 * cfg_.n * std::log10(std::max(d, 1e-3)) + cfg_.sigma * rng.normal();
+  const double gain = cfg_.K - 10.0 * cfg_.n * std::log10(std::max(d, 1e-3)) + cfg_.sigma * z;
   if (!(gain >= cfg_.threshold)) return false;
   if (!obstacles_) return true;
   // Among obstacles the diffraction loss (>= 0) can only unlink the pair.
@@ -81,6 +103,60 @@ void LinkModel::set_obstacles(std::shared_ptr<const Obstacles> obstacles, const 
 }
 
 void LinkModel::draw(const Points& pos, Rng& rng) {
+  if (kind_ == Kind::Fading) {
+    // One normal per pair a < b in order, drawn together (the same draws as one by one).
+    const std::size_t pairs = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_ - 1) / 2;
+    normals_.resize(pairs);
+    rng.fill_normal(normals_.data(), pairs);
+    // Per row a, vectorised over b > a: the gain with a cheap log10 (error < 1e-9, no
+    // square root) less the threshold, and a margin beyond which the exact gain (within
+    // 1e-8 dB of it) has the same sign: those pairs are decided bit for bit as the exact
+    // gain decides them; the few near the threshold, or that obstacles may cut, take the
+    // exact gain (fading_linked).
+    xs_.resize(static_cast<std::size_t>(n_));
+    ys_.resize(static_cast<std::size_t>(n_));
+    over_.resize(static_cast<std::size_t>(n_));
+    margin_.resize(static_cast<std::size_t>(n_));
+    log_.resize(static_cast<std::size_t>(n_));
+    for (int k = 0; k < n_; ++k) {
+      xs_[static_cast<std::size_t>(k)] = pos(k, 0);
+      ys_[static_cast<std::size_t>(k)] = pos(k, 1);
+    }
+    const double* X = xs_.data();
+    const double* Y = ys_.data();
+    double* O = over_.data();
+    double* M = margin_.data();
+    double* L = log_.data();
+    const double K = cfg_.K, tn = 10.0 * cfg_.n, sigma = cfg_.sigma, thr = cfg_.threshold;
+    const double m0 = 1e-7 * (1.0 + std::abs(K) + tn + std::abs(thr));
+    std::size_t p = 0;
+    for (int a = 0; a < n_; ++a) {
+      links_[index(a, a)] = 1;
+      const double xa = X[a], ya = Y[a];
+      const double* Z = normals_.data() + p;  // pair (a, b): Z[b - a - 1]
+      const int n = n_;
+#pragma omp simd
+      for (int b = a + 1; b < n; ++b) {
+        const double dx = xa - X[b], dy = ya - Y[b];
+        const double d2 = dx * dx + dy * dy;
+        // Below 1 mm (log10 d < -3) the gain takes 1 mm: left to the exact gain below.
+        const double l = 0.5 * approx_log10(d2);
+        L[b] = l;
+        const double fade = sigma * Z[b - a - 1];
+        O[b] = (K - tn * l + fade) - thr;
+        M[b] = m0 + 1e-7 * (tn * std::fabs(l) + std::fabs(fade));
+      }
+      for (int b = a + 1; b < n_; ++b, ++p) {
+        // 0: below the threshold, 1: too near it to say, 2: above it.
+        const int side = (O[b] >= -M[b] ? 1 : 0) + (O[b] > M[b] ? 1 : 0);
+        const bool exact = side == 1 || (side == 2 && obstacles_) || L[b] < -2.99;
+        const std::uint8_t c =
+            exact ? (fading_linked(pos, a, b, normals_[p]) ? 1 : 0) : static_cast<std::uint8_t>(side / 2);
+        links_[index(a, b)] = links_[index(b, a)] = c;
+      }
+    }
+    return;
+  }
   for (int a = 0; a < n_; ++a) {
     links_[index(a, a)] = 1;
     for (int b = a + 1; b < n_; ++b)

@@ -216,3 +216,45 @@ TEST(LinkModel, SetObstaclesChecksItsArguments) {
   const auto obs = wall();
   EXPECT_THROW(obs->between(-1.0, 3.0, 5.0, 5.0, Radio{}), std::invalid_argument);
 }
+
+// Many pairs over many steps, among them pairs right at the threshold's distance: every link
+// is the straightforward gain K - 10 n log10(max(d, 1e-3)) + sigma N(0, 1) >= threshold,
+// pairs in order, bit for bit (the draw decides most pairs with a cheaper log10 first).
+TEST(LinkModel, FadingLinksEqualTheStraightforwardGainEverywhere) {
+  for (const double sigma : {4.0, 0.0}) {
+    LinkConfig c = config("fading");
+    c.K = 60.0;
+    c.n = 2.0;
+    c.sigma = sigma;
+    c.threshold = 25.0;  // the mean gain reaches it at 10^(35/20) m
+    const int n = 40;
+    LinkModel fading(c, n);
+    Rng rng(7), ref(7), where(8);
+    const double edge = std::pow(10.0, 35.0 / 20.0);
+    long n_linked = 0, n_pairs = 0;
+    for (int step = 0; step < 60; ++step) {
+      Points p(n, 2);
+      for (int k = 0; k < n; ++k) p.row(k) << 200.0 * where.uniform(), 200.0 * where.uniform();
+      // Robot 1 at the threshold's distance from robot 0, give or take an ulp or two; robots
+      // 2 and 3 on top of each other (d = 0 counts as 1 mm).
+      const double d = std::nextafter(edge, step % 3 == 0 ? 0.0 : step % 3 == 1 ? 1e9 : edge);
+      p.row(1) << p(0, 0) + d, p(0, 1);
+      p.row(3) = p.row(2);
+      fading.draw(p, rng);
+      EXPECT_TRUE(symmetric_with_self_links(fading));
+      for (int a = 0; a < n; ++a)
+        for (int b = a + 1; b < n; ++b) {
+          const double dx = p(a, 0) - p(b, 0), dy = p(a, 1) - p(b, 1);
+          const double dist = std::max(std::sqrt(dx * dx + dy * dy), 1e-3);
+          const double gain = c.K - 10.0 * c.n * std::log10(dist) + c.sigma * ref.normal();
+          ASSERT_EQ(fading.linked(a, b), gain >= c.threshold)
+              << "step " << step << " pair " << a << "-" << b << " gain " << gain;
+          n_linked += gain >= c.threshold;
+          ++n_pairs;
+        }
+      EXPECT_EQ(rng.state(), ref.state());
+    }
+    EXPECT_GT(n_linked, n_pairs / 20);  // both answers occur often
+    EXPECT_LT(n_linked, n_pairs - n_pairs / 20);
+  }
+}

@@ -3,6 +3,7 @@
 /// assessment P_l (Eq. 10). Both are kept in information form and discretised exactly for a
 /// step dt with the robot held still: per cell, 1/P <- 1/P + Psi(d) dt, which never goes
 /// negative (an Euler step of Eq. 3 does). A step touches only the cells of the sensing disk.
+#include <cstdint>
 #include <vector>
 
 #include "commfield/grid.hpp"
@@ -111,7 +112,12 @@ class LocalAssessment {
 /// batch instead of one per pair and step, and each robot's disks are read once per batch.
 /// The sums are regrouped (I + (a + b) instead of (I + a) + b), so a cell may differ from
 /// the eager order's by a few rounding errors of its value (tests/cpp/test_filter.cpp
-/// checks 1e-12 relative); a run is still fixed bit for bit by its inputs.
+/// checks 1e-12 relative); a run is still fixed bit for bit by its inputs. What waits is
+/// one bit per (map, sender, step) of the batch: receive() sets a bit, and a read looks only
+/// at the senders whose disks of the batch come near the region (one box per sender).
+///
+/// receive() takes each posted disk at most once per map, and every map takes a posted disk
+/// with the same dt (the first receive's); anything else throws std::logic_error.
 class LocalAssessments {
  public:
   /// @brief How the waiting updates are added: in the eager order (bit for bit), or
@@ -159,43 +165,56 @@ class LocalAssessments {
     std::vector<DiskRow> rows;
     std::vector<double> psi;
     Box box;
+    long step = -1;  // the step it was posted in
+    double dt = 0.0;  // Order::Regrouped: the dt its receivers take (the first receive's)
   };
   struct Item {
     std::size_t slot;  // into ring_
     double dt;
   };
   static Box box_of(const Disk& disk);
-  void apply(int m, const Item& item) const;
+  static void widen(Box& b, const Box& o);
+  Stamp& stamp_of(int j);  // this step's slot of robot j
+  void apply(int m, const Stamp& s, double dt) const;
   void run_all(int m) const;
   void run_reaching(int m, const Box& region) const;
-  // Order::Regrouped: the waiting updates of map m from sender j, in the order received,
-  // and their union box (kept as they arrive).
-  struct Group {
-    std::vector<Item> items;
-    Box box;
-    long cells = 0;  // their disks' cells, summed
-  };
-  Group& group(int m, int j) const {
-    return groups_[static_cast<std::size_t>(m) * static_cast<std::size_t>(n_robots_) +
-                   static_cast<std::size_t>(j)];
+  // Order::Regrouped: the waiting updates of map m from sender j, one bit per step of the
+  // batch (bit t of word t / 64), set by receive() in step order.
+  std::uint64_t* mask(int m, int j) const {
+    return masks_.data() + (static_cast<std::size_t>(m) * static_cast<std::size_t>(n_robots_) +
+                            static_cast<std::size_t>(j)) *
+                               words_;
   }
+  // What a (map, sender) mask adds: its disks, their union box and their cells, summed.
+  struct Group {
+    int m = -1, j = -1;
+    std::size_t n = 0;
+    Box box;
+    long cells = 0;
+  };
+  Group group(int m, int j) const;
   void fuse_all() const;
   void fuse_map(int m) const;
-  void fuse(int m, Group& grp) const;     // adds and empties the group
+  void fuse(const Group& grp) const;      // adds the group and clears its bits
   static bool summed(const Group& grp);   // whether grp is added as one box (else disk by disk)
-  void prefetch(int m, const Group& grp) const;
+  void prefetch(const Group& grp) const;
 
   Grid grid_;
   int n_robots_, batch_;
   Order order_;
   int step_in_batch_ = -1;
+  long step_ = -1;  // steps begun
   mutable std::vector<GridMap> info_;
   std::vector<Stamp> ring_;  // batch_ x n_robots_: slot = step_in_batch * n_robots + j
-  mutable std::vector<std::vector<Item>> waiting_;  // per map, in the order received
+  mutable std::vector<std::vector<Item>> waiting_;  // Order::Eager: per map, in the order received
   mutable std::vector<char> mark_;                  // scratch of run_reaching
   mutable std::vector<Box> need_;
-  mutable std::vector<Group> groups_;  // Order::Regrouped: n_maps x n_robots (map, sender)
-  mutable std::vector<double> sum_;    // scratch of fuse: the summed disks
+  // Order::Regrouped: n_maps x n_robots masks of words_ words each; per sender the union box
+  // of its disks posted in this batch.
+  std::size_t words_ = 0;
+  mutable std::vector<std::uint64_t> masks_;
+  std::vector<Box> sender_box_;
+  mutable std::vector<double> sum_;  // scratch of fuse: the summed disks
 };
 
 }  // namespace commfield

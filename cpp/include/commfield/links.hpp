@@ -69,6 +69,8 @@ class LinkModel {
 
  private:
   bool pair_linked(const Points& positions, int a, int b, Rng& rng) const;
+  // A fading pair whose draw is the standard normal z, by the exact gain.
+  bool fading_linked(const Points& positions, int a, int b, double z) const;
   std::size_t index(int a, int b) const {
     return static_cast<std::size_t>(a) * static_cast<std::size_t>(n_) + static_cast<std::size_t>(b);
   }
@@ -79,6 +81,9 @@ class LinkModel {
   std::shared_ptr<const Obstacles> obstacles_;
   Radio radio_;
   std::vector<std::uint8_t> links_;  // row-major N x N
+  std::vector<double> normals_;      // fading: scratch of draw(), one normal per pair
+  std::vector<double> xs_, ys_;      // fading: scratch of draw(), the positions
+  std::vector<double> over_, margin_, log_;  // fading: scratch of draw(), one row of pairs
 };
 
 }  // namespace commfield
