@@ -386,3 +386,34 @@ TEST(LocalAssessments, OneMapRunsAtOnceAndRefusesPosts) {
   EXPECT_THROW(LocalAssessments(g, 1.0, 2, 2, -1), std::invalid_argument);
   EXPECT_THROW(LocalAssessments(g, -1.0, 2, 2), std::invalid_argument);
 }
+
+// What a deferred update needs: a disk posted this step, taken once per map, with one dt.
+TEST(LocalAssessments, ReceiveRefusesWhatCannotWait) {
+  const Grid g(0.0, 0.0, 0.5, 20, 20);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  Disk d(g, s);
+  d.place(g, 4.0, 6.0);
+  for (const auto order : {LocalAssessments::Order::Eager, LocalAssessments::Order::Regrouped}) {
+    LocalAssessments team(g, 1.0, 3, 3, 4, order);
+    team.begin_step();
+    team.post(0, d);
+    EXPECT_THROW(team.receive(1, 2, 0.1), std::logic_error);  // robot 2 posted nothing
+    team.receive(1, 0, 0.1);
+    team.begin_step();  // a new step: robot 0's disk of the last one is gone
+    EXPECT_THROW(team.receive(1, 0, 0.1), std::logic_error);
+    team.post(0, d);
+    team.receive(1, 0, 0.1);
+    if (order == LocalAssessments::Order::Regrouped) {
+      EXPECT_THROW(team.receive(1, 0, 0.1), std::logic_error);  // twice
+      EXPECT_THROW(team.receive(2, 0, 0.2), std::logic_error);  // another dt
+    }
+    EXPECT_EQ(team.n_waiting(), 2u);
+    LocalAssessment eager(g, 1.0);
+    eager.observe(d, 0.1);
+    eager.observe(d, 0.1);
+    const GridMap& got = team.information(1);
+    for (long q = 0; q < got.size(); ++q)
+      EXPECT_NEAR(got.data()[q], eager.information().data()[q], 1e-12 * eager.information().data()[q]);
+    EXPECT_EQ(team.n_waiting(), 0u);
+  }
+}
