@@ -276,7 +276,19 @@ void LocalAssessments::post(int j, const Disk& disk) {
   Stamp& s = stamp_of(j);
   const auto rows = disk.rows();
   s.rows.assign(rows.begin(), rows.end());
-  s.psi.assign(disk.psi(), disk.psi() + disk.n_cells());
+  s.n_cells = disk.n_cells();
+  // Regrouped, the quartic without occlusion: Psi is recomputed from the rows when needed
+  // (fewer bytes to keep than Psi itself: a large team's batch of disks stays in cache).
+  s.recompute = order_ == Order::Regrouped && disk.sensing().is_quartic() && !disk.occludes();
+  if (s.recompute) {
+    s.x = disk.x();
+    s.y = disk.y();
+    s.alpha = disk.sensing().alpha();
+    s.r2 = disk.sensing().dmax() * disk.sensing().dmax();
+    s.psi.clear();
+  } else {
+    s.psi.assign(disk.psi(), disk.psi() + disk.n_cells());
+  }
   s.box = box_of(disk);
   s.step = step_;
   s.dt = std::numeric_limits<double>::quiet_NaN();  // no receiver yet
@@ -288,7 +300,7 @@ void LocalAssessments::receive(int m, int j, double dt) {
   if (s.step != step_)
     throw std::logic_error("LocalAssessments::receive: robot " + str(j) +
                            " posted no disk this step");
-  if (s.psi.empty()) return;  // an empty disk adds nothing
+  if (s.n_cells == 0) return;  // an empty disk adds nothing
   if (order_ == Order::Regrouped) {
     // One bit per step: a map takes a posted disk once, with the dt every map takes it with.
     if (std::isnan(s.dt)) {
@@ -312,9 +324,34 @@ void LocalAssessments::receive(int m, int j, double dt) {
   waiting_[static_cast<std::size_t>(m)].push_back({slot, dt});
 }
 
-void LocalAssessments::apply(int m, const Stamp& s, double dt) const {
+void LocalAssessments::psi_into(const Stamp& s, double* out) const {
+  // Disk::place's expressions for the quartic, cell by cell: the same Psi bit for bit.
+  const psi_kernel::Quartic k{s.alpha, s.r2, 0.0};
+  const double y0 = grid_.y0(), h = grid_.cell(), y = s.y;
+  long off = 0;
+  for (const DiskRow& r : s.rows) {
+    const double dx2 = r.dx * r.dx;
+    double* PS = out + off - r.j0;
+    for (int j = r.j0; j < r.j1; ++j) {
+      const double dy = (y0 + (j + 0.5) * h) - y;
+      const double d2 = dx2 + dy * dy;
+      PS[j] = k.psi(d2);
+    }
+    off += r.j1 - r.j0;
+  }
+}
+
+const double* LocalAssessments::psi_of(const Stamp& s) const {
+  if (!s.recompute) return s.psi.data();
+  if (scratch_.size() < static_cast<std::size_t>(s.n_cells))
+    scratch_.resize(static_cast<std::size_t>(s.n_cells));
+  psi_into(s, scratch_.data());
+  return scratch_.data();
+}
+
+void LocalAssessments::apply(int m, const Stamp& s, double dt, const double* psi) const {
   add_disk_information(info_[static_cast<std::size_t>(m)].data(), grid_.ny(), s.rows.data(),
-                       s.rows.size(), s.psi.data(), dt);
+                       s.rows.size(), psi ? psi : psi_of(s), dt);
 }
 
 void LocalAssessments::run_all(int m) const {
@@ -323,7 +360,7 @@ void LocalAssessments::run_all(int m) const {
     return;
   }
   auto& w = waiting_[static_cast<std::size_t>(m)];
-  for (const Item& it : w) apply(m, ring_[it.slot], it.dt);
+  for (const Item& it : w) apply(m, ring_[it.slot], it.dt, nullptr);
   w.clear();
 }
 
@@ -346,7 +383,7 @@ void LocalAssessments::run_reaching(int m, const Box& region) const {
         const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
                                static_cast<std::size_t>(j)];
         if (!s.box.overlaps(region)) return;
-        apply(m, s, s.dt);
+        apply(m, s, s.dt, nullptr);
         bits[static_cast<std::size_t>(t) / 64] &= ~(std::uint64_t{1} << (t % 64));
       });
     }
@@ -374,7 +411,7 @@ void LocalAssessments::run_reaching(int m, const Box& region) const {
   std::size_t keep = 0;
   for (std::size_t k = 0; k < w.size(); ++k) {
     if (mark_[k])
-      apply(m, ring_[w[k].slot], w[k].dt);
+      apply(m, ring_[w[k].slot], w[k].dt, nullptr);
     else
       w[keep++] = w[k];
   }
@@ -389,7 +426,7 @@ LocalAssessments::Group LocalAssessments::group(int m, int j) const {
     const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
                            static_cast<std::size_t>(j)];
     widen(g.box, s.box);
-    g.cells += static_cast<long>(s.psi.size());
+    g.cells += s.n_cells;
     ++g.n;
   });
   return g;
@@ -435,19 +472,24 @@ void LocalAssessments::fuse(const Group& grp) const {
     return ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
                  static_cast<std::size_t>(j)];
   };
+  // Psi of the sender's disk of step t: from the sender's cache (fuse_all) or the stamp.
+  auto psi = [&](int t) -> const double* {
+    return cached_j_ == j ? cached_[static_cast<std::size_t>(t)] : psi_of(stamp(t));
+  };
   if (!summed(grp)) {
-    for_each_bit(bits, words_, [&](int t) { apply(m, stamp(t), stamp(t).dt); });
+    for_each_bit(bits, words_, [&](int t) { apply(m, stamp(t), stamp(t).dt, psi(t)); });
   } else {
     const Box& u = grp.box;
     const long w = u.j1 - u.j0 + 1, area = static_cast<long>(u.i1 - u.i0 + 1) * w;
     sum_.assign(static_cast<std::size_t>(area), 0.0);
     for_each_bit(bits, words_, [&](int t) {
       const Stamp& s = stamp(t);
+      const double* P = psi(t);
       const double dt = s.dt;
       long off = 0;
       for (const DiskRow& r : s.rows) {
         double* S = sum_.data() + static_cast<long>(r.i - u.i0) * w + (r.j0 - u.j0);
-        const double* PS = s.psi.data() + off;
+        const double* PS = P + off;
         const int len = r.j1 - r.j0;
 #pragma omp simd
         for (int k = 0; k < len; ++k) S[k] += PS[k] * dt;
@@ -492,16 +534,48 @@ void LocalAssessments::fuse_map(int m) const {
 void LocalAssessments::fuse_all() const {
   // Sender-major: a sender's disks stay in cache while every map that received them takes
   // their sum; maps in order.
+  // Recomputed Psi of a sender's disks is computed once for all its receivers.
   Group prev;
-  for (int j = 0; j < n_robots_; ++j)
+  for (int j = 0; j < n_robots_; ++j) {
+    bool first = true;
     for (int m = 0; m < size(); ++m) {
       if (!any_bit(mask(m, j), words_)) continue;
       const Group g = group(m, j);
       prefetch(g);
       fuse(prev);
+      if (first) {
+        cache_sender(j);
+        first = false;
+      }
       prev = g;
     }
+  }
   fuse(prev);
+  cached_j_ = -1;
+}
+
+void LocalAssessments::cache_sender(int j) const {
+  cached_.assign(static_cast<std::size_t>(batch_), nullptr);
+  std::size_t need = 0;
+  for (int t = 0; t < batch_; ++t) {
+    const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
+                           static_cast<std::size_t>(j)];
+    if (s.recompute) need += static_cast<std::size_t>(s.n_cells);
+  }
+  if (sender_psi_.size() < need) sender_psi_.resize(need);
+  std::size_t off = 0;
+  for (int t = 0; t < batch_; ++t) {
+    const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
+                           static_cast<std::size_t>(j)];
+    if (!s.recompute) {
+      cached_[static_cast<std::size_t>(t)] = s.psi.data();
+      continue;
+    }
+    psi_into(s, sender_psi_.data() + off);
+    cached_[static_cast<std::size_t>(t)] = sender_psi_.data() + off;
+    off += static_cast<std::size_t>(s.n_cells);
+  }
+  cached_j_ = j;
 }
 
 const GridMap& LocalAssessments::information(int m) const {

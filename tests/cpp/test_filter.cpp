@@ -417,3 +417,32 @@ TEST(LocalAssessments, ReceiveRefusesWhatCannotWait) {
     EXPECT_EQ(team.n_waiting(), 0u);
   }
 }
+
+// Regrouped keeps a quartic disk without occlusion as its rows and recomputes Psi when it is
+// added: batches of one step, read whole (each map takes its senders' disks in index order,
+// one at a time, as the eager order does), give the eager maps bit for bit, so the
+// recomputed Psi is Disk::place's exactly.
+TEST(LocalAssessments, RecomputedPsiIsTheDisksBitForBit) {
+  const Grid g(0.3, -0.2, 0.5, 40, 36);
+  const Sensing s = Sensing::quartic(0.04, 5.0);
+  const int n = 4;
+  LocalAssessments team(g, 0.7, n, n, 1, LocalAssessments::Order::Regrouped);
+  std::vector<LocalAssessment> eager(static_cast<std::size_t>(n), LocalAssessment(g, 0.7));
+  std::vector<Disk> disks(static_cast<std::size_t>(n), Disk(g, s));
+  Rng rng(3);
+  for (int step = 0; step < 60; ++step) {
+    team.begin_step();
+    for (int k = 0; k < n; ++k) {
+      disks[k].place(g, 0.3 + 20.0 * rng.uniform(), -0.2 + 18.0 * rng.uniform());  // edges too
+      team.post(k, disks[k]);
+    }
+    for (int l = 0; l < n; ++l)
+      for (int j = 0; j < n; ++j)
+        if (l == j || rng.uniform() < 0.6) {
+          team.receive(l, j, 0.1);
+          eager[l].observe(disks[j], 0.1);
+        }
+    for (int l = 0; l < n; ++l)
+      ASSERT_TRUE(team.information(l).cwiseEqual(eager[l].information()).all()) << step;
+  }
+}

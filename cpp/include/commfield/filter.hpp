@@ -167,6 +167,11 @@ class LocalAssessments {
     Box box;
     long step = -1;  // the step it was posted in
     double dt = 0.0;  // Order::Regrouped: the dt its receivers take (the first receive's)
+    long n_cells = 0;
+    // Regrouped, the quartic without occlusion: psi is empty and recomputed from the rows,
+    // the centre and the quartic's parameters (Disk::place's expressions).
+    bool recompute = false;
+    double x = 0.0, y = 0.0, alpha = 0.0, r2 = 0.0;
   };
   struct Item {
     std::size_t slot;  // into ring_
@@ -175,7 +180,11 @@ class LocalAssessments {
   static Box box_of(const Disk& disk);
   static void widen(Box& b, const Box& o);
   Stamp& stamp_of(int j);  // this step's slot of robot j
-  void apply(int m, const Stamp& s, double dt) const;
+  void psi_into(const Stamp& s, double* out) const;  // the stamp's Psi per cell
+  const double* psi_of(const Stamp& s) const;         // its Psi (kept, or into scratch_)
+  // Adds the stamp with weight dt to map m, its Psi given (or null: psi_of).
+  void apply(int m, const Stamp& s, double dt, const double* psi) const;
+  void cache_sender(int j) const;  // Psi of sender j's disks of the batch into cached_
   void run_all(int m) const;
   void run_reaching(int m, const Box& region) const;
   // Order::Regrouped: the waiting updates of map m from sender j, one bit per step of the
@@ -215,6 +224,9 @@ class LocalAssessments {
   mutable std::vector<std::uint64_t> masks_;
   std::vector<Box> sender_box_;
   mutable std::vector<double> sum_;  // scratch of fuse: the summed disks
+  mutable std::vector<double> scratch_, sender_psi_;  // recomputed Psi: one disk, one sender's
+  mutable std::vector<const double*> cached_;        // per step: sender cached_j_'s Psi
+  mutable int cached_j_ = -1;
 };
 
 }  // namespace commfield
