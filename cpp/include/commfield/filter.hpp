@@ -114,7 +114,10 @@ class LocalAssessment {
 /// the eager order's by a few rounding errors of its value (tests/cpp/test_filter.cpp
 /// checks 1e-12 relative); a run is still fixed bit for bit by its inputs. What waits is
 /// one bit per (map, sender, step) of the batch: receive() sets a bit, and a read looks only
-/// at the senders whose disks of the batch come near the region (one box per sender).
+/// at the senders whose disks of the batch come near the region (one box per sender). A
+/// posted quartic disk without occlusion is kept as its rows and centre, its Psi recomputed
+/// with Disk::place's expressions (the same values bit for bit) once per sender when the
+/// batch is added, and per disk when a read needs it.
 ///
 /// receive() takes each posted disk at most once per map, and every map takes a posted disk
 /// with the same dt (the first receive's); anything else throws std::logic_error.
