@@ -47,10 +47,7 @@ void register_trend(py::module_& m) {
              return std::make_shared<ObstacleCovariates>(o, b, r, kinds);
            }),
            py::arg("obstacles"), py::arg("base"), py::arg("frequency"), py::arg("method"),
-           py::arg("kinds"))
-      .def_property_readonly_static(
-          "fd_step_cells", [](const py::object&) { return ObstacleCovariates::kFdStepCells; },
-          "central-difference step of diffraction_db and obstructed_length, in cells");
+           py::arg("kinds"));
 
   m.def("covariate_names", &covariate_names, "Every trend covariate ObstacleCovariates knows");
 }

@@ -12,10 +12,6 @@ constexpr double kLn10 = 2.302585092994046;
 constexpr const char* kNames[] = {"nlos", "nlos_log_distance", "diffraction_db",
                                   "obstructed_length", "crossings"};
 constexpr int kKinds = 5;
-
-bool needs_difference(CovariateKind k) {
-  return k == CovariateKind::diffraction_db || k == CovariateKind::obstructed_length;
-}
 }  // namespace
 
 CovariateKind covariate_kind(const std::string& name) {
@@ -81,54 +77,38 @@ void ObstacleCovariates::gradients(PointsRef Q, Matrix& gx, Matrix& gy) const {
   const int k = size();
   gx = Matrix::Zero(n, k);
   gy = Matrix::Zero(n, k);
-  const bool any_fd = std::any_of(kinds_.begin(), kinds_.end(), needs_difference);
-  const bool any_nlos = std::find(kinds_.begin(), kinds_.end(),
-                                  CovariateKind::nlos_log_distance) != kinds_.end();
-  GeometryArrays at_q;
-  if (any_nlos || any_fd) at_q = obstacles_.at(base_, Q, radio_);
-  // Central differences q +- h e_x, q +- h e_y; one-sided where q + h or q - h leaves the
-  // workspace (the other point is then q itself).
-  Matrix fd_x, fd_y;
-  if (any_fd) {
-    const Grid& grid = obstacles_.grid();
-    const double h = kFdStepCells * grid.cell();
-    Points shifted(4 * n, 2);
-    Eigen::ArrayXd span_x(n), span_y(n);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double x = Q(i, 0), y = Q(i, 1);
-      const bool xp = grid.contains(x + h, y), xm = grid.contains(x - h, y);
-      const bool yp = grid.contains(x, y + h), ym = grid.contains(x, y - h);
-      shifted.row(4 * i) << (xp ? x + h : x), y;
-      shifted.row(4 * i + 1) << (xm ? x - h : x), y;
-      shifted.row(4 * i + 2) << x, (yp ? y + h : y);
-      shifted.row(4 * i + 3) << x, (ym ? y - h : y);
-      span_x(i) = (xp ? h : 0.0) + (xm ? h : 0.0);
-      span_y(i) = (yp ? h : 0.0) + (ym ? h : 0.0);
-    }
-    const GeometryArrays g = obstacles_.at(base_, shifted, radio_);
-    Matrix v;
-    fill(g, shifted, v);
-    fd_x.resize(n, k);
-    fd_y.resize(n, k);
-    for (int c = 0; c < k; ++c)
-      for (Eigen::Index i = 0; i < n; ++i) {
-        fd_x(i, c) = span_x(i) > 0 ? (v(4 * i, c) - v(4 * i + 1, c)) / span_x(i) : 0.0;
-        fd_y(i, c) = span_y(i) > 0 ? (v(4 * i + 2, c) - v(4 * i + 3, c)) / span_y(i) : 0.0;
-      }
-  }
+  const auto has = [&](CovariateKind kind) {
+    return std::find(kinds_.begin(), kinds_.end(), kind) != kinds_.end();
+  };
+  const bool diffraction = has(CovariateKind::diffraction_db);
+  if (!diffraction && !has(CovariateKind::obstructed_length) &&
+      !has(CovariateKind::nlos_log_distance))
+    return;  // piecewise constant columns only
+  // One walk per point on dual numbers gives the LOS indicator and the analytic gradients
+  // of the two continuous columns (the profile only when the loss is asked for).
+  GeometryGradients grad;
+  const GeometryArrays at_q = obstacles_.at(base_, Q, radio_, grad, diffraction);
   for (int c = 0; c < k; ++c) {
-    const CovariateKind kind = kinds_[static_cast<std::size_t>(c)];
-    if (needs_difference(kind)) {
-      gx.col(c) = fd_x.col(c);
-      gy.col(c) = fd_y.col(c);
-    } else if (kind == CovariateKind::nlos_log_distance) {
-      for (Eigen::Index i = 0; i < n; ++i) {
-        if (at_q.los(i)) continue;
-        const double hx = Q(i, 0) - base_.x, hy = Q(i, 1) - base_.y;
-        const double t = -10.0 / kLn10 / base_.dist2(Q(i, 0), Q(i, 1));  // d gamma2 / dq
-        gx(i, c) = t * hx;
-        gy(i, c) = t * hy;
-      }
+    switch (kinds_[static_cast<std::size_t>(c)]) {
+      case CovariateKind::diffraction_db:
+        gx.col(c) = grad.diffraction_db.col(0);
+        gy.col(c) = grad.diffraction_db.col(1);
+        break;
+      case CovariateKind::obstructed_length:
+        gx.col(c) = grad.obstructed_length.col(0);
+        gy.col(c) = grad.obstructed_length.col(1);
+        break;
+      case CovariateKind::nlos_log_distance:
+        for (Eigen::Index i = 0; i < n; ++i) {
+          if (at_q.los(i)) continue;
+          const double hx = Q(i, 0) - base_.x, hy = Q(i, 1) - base_.y;
+          const double t = -10.0 / kLn10 / base_.dist2(Q(i, 0), Q(i, 1));  // d gamma2 / dq
+          gx(i, c) = t * hx;
+          gy(i, c) = t * hy;
+        }
+        break;
+      case CovariateKind::nlos:
+      case CovariateKind::crossings: break;  // piecewise constant: 0
     }
   }
 }

@@ -41,6 +41,11 @@
 
 namespace commfield {
 
+namespace detail {
+template <class T>
+struct PathWalk;  // the walk of one path on a scalar type (obstacles.cpp)
+}  // namespace detail
+
 /// @brief How the edges of a profile combine into one loss.
 ///
 /// single:  the principal edge only, J(nu_p) with nu_p the largest nu on the profile.
@@ -120,6 +125,13 @@ struct GeometryArrays {
       : los(n), obstructed_length(n), crossings(n), diffraction_db(n) {}
 };
 
+/// @brief Gradients (per metre) with respect to the robot's position of the geometry's two
+/// continuous quantities, row k for receiver k: columns d/dx and d/dy.
+struct GeometryGradients {
+  Points obstructed_length;
+  Points diffraction_db;
+};
+
 /// @brief Radio parameters of the diffraction loss.
 struct Radio {
   double frequency = 2.4e9;  ///< Hz
@@ -153,6 +165,16 @@ class Obstacles {
   PathGeometry path(const Base& base, double x, double y, const Radio& radio) const;
   /// @brief path() for each row of `points` (OpenMP over rows; deterministic).
   GeometryArrays at(const Base& base, PointsRef points, const Radio& radio) const;
+  /// @brief at() with the gradients of obstructed_length and diffraction_db with respect to
+  /// (x, y), in `grad`, from one walk of each path on dual numbers carrying d/dx and d/dy
+  /// (forward-mode differentiation of the crossings, the bilinear profile, the ray height,
+  /// each edge's nu, J(nu) and the Deygout construction). Both are piecewise smooth: where
+  /// the walk gains or loses a lattice crossing, the principal edge changes or a max/min
+  /// switches branch, the gradient is that of the branch taken at (x, y). The values equal
+  /// at()'s. With `diffraction` false the profile is not sampled and diffraction_db and its
+  /// gradient are 0.
+  GeometryArrays at(const Base& base, PointsRef points, const Radio& radio,
+                    GeometryGradients& grad, bool diffraction = true) const;
   /// @brief path() to every cell centre, entry flat(i, j) (OpenMP over cells).
   GeometryArrays map(const Base& base, const Radio& radio) const;
 
@@ -169,12 +191,10 @@ class Obstacles {
   std::vector<ProfilePoint> profile(const Base& base, double x, double y) const;
 
  private:
-  struct Walk;
-  void walk(const Base& base, double x, double y, PathGeometry& g,
-            std::vector<ProfilePoint>* profile) const;
-  PathGeometry trace(const Base& base, double x, double y, const Radio& radio,
-                     std::vector<ProfilePoint>& profile) const;
-  GeometryArrays trace_many(const Base& base, PointsRef points, const Radio& radio) const;
+  template <class T>
+  friend struct detail::PathWalk;
+  GeometryArrays trace_many(const Base& base, PointsRef points, const Radio& radio,
+                            GeometryGradients* grad, bool diffraction) const;
   void check_point(double x, double y, Eigen::Index row) const;
 
   Grid grid_;

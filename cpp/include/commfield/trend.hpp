@@ -62,9 +62,6 @@ std::vector<std::string> covariate_names();
 
 class ObstacleCovariates : public TrendCovariates {
  public:
-  /// @brief Central-difference step of diffraction_db and obstructed_length, in cells.
-  static constexpr double kFdStepCells = 1e-5;
-
   /// @brief Throws std::invalid_argument for an unknown, repeated or missing kind, a base
   /// over an obstacle cell (Obstacles::check_base) or a bad radio.
   ObstacleCovariates(Obstacles obstacles, const Base& base, const Radio& radio,
