@@ -59,21 +59,31 @@ T edge_nu(const PointOf<T>& p, const T& s0, const T& z0, const T& s1, const T& z
   return nu;
 }
 
-/// Largest nu over the points with s in (s0, s1), relative to the line (s0, z0)-(s1, z1);
-/// `at` receives its index (-1 if none).
+/// A point's values (the point itself for T = double).
+inline const ProfilePoint& value_point(const ProfilePoint& p) { return p; }
 template <class T>
-T max_nu(const std::vector<PointOf<T>>& pts, const T& s0, const T& z0, const T& s1,
-         const T& z1, double two_over_lambda, long& at) {
-  T best(-kInf);
-  at = -1;
+ProfilePoint value_point(const DualPoint<T>& p) {
+  return {value(p.s), value(p.height)};
+}
+
+// The edges are chosen on the values; only the chosen ones are evaluated on T (so a dual
+// number's derivatives are computed for the edges the loss depends on, not for every point).
+
+/// Index of the largest nu over the points with s in (s0, s1), relative to the line
+/// (s0, z0)-(s1, z1); -1 if none.
+template <class T>
+long argmax_nu(const std::vector<PointOf<T>>& pts, double s0, double z0, double s1, double z1,
+               double two_over_lambda) {
+  double best = -kInf;
+  long at = -1;
   for (std::size_t k = 0; k < pts.size(); ++k) {
-    const T nu = edge_nu<T>(pts[k], s0, z0, s1, z1, two_over_lambda);
+    const double nu = edge_nu<double>(value_point(pts[k]), s0, z0, s1, z1, two_over_lambda);
     if (nu > best) {
       best = nu;
       at = static_cast<long>(k);
     }
   }
-  return best;
+  return at;
 }
 
 /// The loss of the secondary edge on one side (step -1: towards the base, +1: towards the
@@ -84,20 +94,34 @@ T max_nu(const std::vector<PointOf<T>>& pts, const T& s0, const T& z0, const T& 
 template <class T>
 T secondary_db(const std::vector<PointOf<T>>& pts, std::size_t p, int step, const T& s0,
                const T& z0, const T& s1, const T& z1, double two_over_lambda) {
-  const T& hp = pts[p].height;
-  T lowest = hp, best(0.0);
+  const double hp = value(pts[p].height);
+  double lowest = hp, best = 0.0;
+  long at = -1, at_lowest = static_cast<long>(p), lowest_k = at_lowest;
   for (long k = static_cast<long>(p) + step; k >= 0 && k < static_cast<long>(pts.size());
        k += step) {
-    const PointOf<T>& q = pts[static_cast<std::size_t>(k)];
-    lowest = std::min(lowest, q.height);
+    const ProfilePoint& q = value_point(pts[static_cast<std::size_t>(k)]);
+    if (q.height < lowest) {  // lowest = min(lowest, q.height)
+      lowest = q.height;
+      lowest_k = k;
+    }
     if (!(q.height > 0.0)) continue;  // ground: never an edge
-    const T e = 1.0 - lowest / std::min(hp, q.height);
+    const double e = 1.0 - lowest / std::min(hp, q.height);
     if (!(e > 0.0)) continue;  // still on the principal's obstacle
-    const T nu = edge_nu<T>(q, s0, z0, s1, z1, two_over_lambda);
+    const double nu =
+        edge_nu<double>(q, value(s0), value(z0), value(s1), value(z1), two_over_lambda);
     if (!(nu > kNuCut)) continue;
-    best = std::max(best, e * knife_edge(nu));
+    const double l = e * knife_edge(nu);
+    if (best < l) {  // best = max(best, l)
+      best = l;
+      at = k;
+      at_lowest = lowest_k;
+    }
   }
-  return best;
+  if (at < 0) return T(0.0);
+  const PointOf<T>& q = pts[static_cast<std::size_t>(at)];
+  const T e =
+      1.0 - pts[static_cast<std::size_t>(at_lowest)].height / std::min(pts[p].height, q.height);
+  return e * knife_edge(edge_nu<T>(q, s0, z0, s1, z1, two_over_lambda));
 }
 
 /// Deygout's secondary losses with point p as the principal edge, on each side relative to
@@ -115,9 +139,12 @@ T diffraction(const std::vector<PointOf<T>>& pts, double z_tx, double z_rx, cons
               double wavelength, EdgeMethod method) {
   using std::exp;
   const double k2 = 2.0 / wavelength;  // 2 / lambda of Eq. (26)
-  long p = -1;
-  const T nu_p = max_nu<T>(pts, T(0.0), T(z_tx), distance, T(z_rx), k2, p);
-  if (p < 0 || nu_p <= kNuCut) return T(0.0);
+  const double dist = value(distance);
+  const long p = argmax_nu<T>(pts, 0.0, z_tx, dist, z_rx, k2);
+  if (p < 0) return T(0.0);
+  const T nu_p = edge_nu<T>(pts[static_cast<std::size_t>(p)], T(0.0), T(z_tx), distance,
+                            T(z_rx), k2);
+  if (nu_p <= kNuCut) return T(0.0);
   const T lp = knife_edge(nu_p);
   if (method == EdgeMethod::single) return lp;
   // Deygout: L = Lp + T (Lt + Lr), T = 1 - exp(-Lp / 6). Every point within kPrincipalBlend
@@ -126,9 +153,10 @@ T diffraction(const std::vector<PointOf<T>>& pts, double z_tx, double z_rx, cons
   // continuously, so the loss does not jump when two edges swap as principal.
   T sum_w(0.0), sum_l(0.0);
   for (std::size_t k = 0; k < pts.size(); ++k) {
+    const double nu = edge_nu<double>(value_point(pts[k]), 0.0, z_tx, dist, z_rx, k2);
+    if (!((value(nu_p) - nu) / kPrincipalBlend < 1.0)) continue;
     const T x =
         (nu_p - edge_nu<T>(pts[k], T(0.0), T(z_tx), distance, T(z_rx), k2)) / kPrincipalBlend;
-    if (!(x < 1.0)) continue;
     const T w = (1.0 - x * x) * (1.0 - x * x);
     sum_w += w;
     sum_l += w * secondaries_db<T>(pts, k, z_tx, z_rx, distance, k2);
