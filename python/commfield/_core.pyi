@@ -177,7 +177,6 @@ class ObstacleCovariates(TrendCovariates):
     """
     Trend covariates from the path geometry over obstacles
     """
-    fd_step_cells: typing.ClassVar[float] = 1e-05
     def __init__(self, obstacles: Obstacles, base: Base, frequency: typing.SupportsFloat | typing.SupportsIndex, method: EdgeMethod, kinds: collections.abc.Sequence[str]) -> None:
         ...
 class Kriging:

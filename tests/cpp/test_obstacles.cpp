@@ -390,3 +390,65 @@ TEST(Obstacles, LossIsContinuousAlongALine) {
     EXPECT_LT(fine, 0.3 * coarse) << coarse << " -> " << fine;
   }
 }
+
+// at() with gradients walks each path once on dual numbers: its values are at()'s bit for
+// bit (both edge methods, a base inside and outside the workspace, and without the loss),
+// and its gradients are Richardson-extrapolated central differences of at()'s values
+// wherever the two step pairs agree (no kink of the walk in the stencil).
+TEST(Obstacles, GradientsAreOneDualWalkAndTheDifferencesOfItsValues) {
+  std::mt19937 rng(5);
+  const Grid g(0.0, 0.0, 0.5, 60, 50);
+  GridMap h = random_city(60, 50, 0.2, 18.0, rng);
+  h.block(0, 0, 4, 4).setZero();
+  const Obstacles o(g, h, 1.5);
+  std::uniform_real_distribution<double> ux(1e-3, 30.0 - 1e-3), uy(1e-3, 25.0 - 1e-3);
+  commfield::Points q(600, 2);
+  for (Eigen::Index k = 0; k < q.rows(); ++k) q.row(k) << ux(rng), uy(rng);
+  const double step = 2e-4;
+  int checked = 0, skipped = 0;
+  for (const Base& b : {Base{1.0, 1.0, 3.0}, Base{-4.0, 11.0, 5.0}})
+    for (const EdgeMethod m : {EdgeMethod::deygout, EdgeMethod::single}) {
+      Radio r;
+      r.method = m;
+      commfield::GeometryGradients grad;
+      const auto v = o.at(b, q, r, grad);
+      const auto v0 = o.at(b, q, r);
+      EXPECT_TRUE((v.los == v0.los).all());
+      EXPECT_TRUE((v.crossings.array() == v0.crossings.array()).all());
+      EXPECT_TRUE((v.obstructed_length.array() == v0.obstructed_length.array()).all());
+      EXPECT_TRUE((v.diffraction_db.array() == v0.diffraction_db.array()).all());
+      commfield::GeometryGradients no_loss;
+      const auto w = o.at(b, q, r, no_loss, false);
+      EXPECT_TRUE((w.obstructed_length.array() == v0.obstructed_length.array()).all());
+      EXPECT_TRUE((w.diffraction_db.array() == 0.0).all());
+      EXPECT_TRUE((no_loss.obstructed_length.array() == grad.obstructed_length.array()).all());
+      for (int axis = 0; axis < 2; ++axis) {
+        // Central differences at steps s, s/2, s/4 and two Richardson extrapolations.
+        auto diff = [&](double s, bool length) {
+          commfield::Points p = q, n = q;
+          p.col(axis).array() += s;
+          n.col(axis).array() -= s;
+          const auto gp = o.at(b, p, r), gn = o.at(b, n, r);
+          return length ? commfield::Vector((gp.obstructed_length - gn.obstructed_length) / (2 * s))
+                        : commfield::Vector((gp.diffraction_db - gn.diffraction_db) / (2 * s));
+        };
+        for (const bool length : {false, true}) {
+          const commfield::Vector d1 = diff(step, length), d2 = diff(step / 2, length),
+                                  d3 = diff(step / 4, length);
+          const commfield::Vector r1 = (4 * d2 - d1) / 3, r2 = (4 * d3 - d2) / 3;
+          const commfield::Points& gr = length ? grad.obstructed_length : grad.diffraction_db;
+          for (Eigen::Index k = 0; k < q.rows(); ++k) {
+            const double scale = 1.0 + std::abs(r2(k));
+            if (std::abs(r1(k) - r2(k)) > 1e-7 * scale) {
+              ++skipped;
+              continue;
+            }
+            ++checked;
+            EXPECT_NEAR(gr(k, axis), r2(k), 1e-7 * scale) << k << " " << axis << " " << length;
+          }
+        }
+      }
+    }
+  EXPECT_GT(checked, 9000);
+  EXPECT_LT(skipped, 400);  // of 9600 (point, axis, column) checks
+}

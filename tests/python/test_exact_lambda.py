@@ -6,7 +6,7 @@
   in free space, for the dense and the local kriging predictors.
 * The interpolated maps agree with the exact values at cell centres (to rounding); between
   them the interpolation error falls as h^2.
-* Next to a wall the same holds to 1e-6 with an obstacle-aware model
+* Next to a wall the same holds to 1e-8 with an obstacle-aware model
   (``ChannelModel(obstacles=...)``: the NLOS intercept, the knife-edge diffraction loss
   and the obstructed length as trend covariates) and occluded sensing (the wall's cells
   blocked, ``sensing.occlusion``), at points 0.05-0.3 m from the wall's faces and corners
@@ -17,14 +17,15 @@
   and the visible cells of the occluded disk do not change, and smooth away from the
   half-cell lattice lines where the diffraction profile gains a point (a kink): every
   checked point is at least 0.03 m from a line-of-sight change (bisection on 72 rays;
-  the NLOS points none within 0.3 m; 3e3 times the difference step), 0.01 m from the
+  the NLOS points none within 0.3 m; 1.5e3 times the difference step), 0.01 m from the
   lattice, and sees the same cells from every point of the difference stencil.
-  The covariates' gradients are central differences of step 1e-5 cells (trend.hpp; with
-  1e-4 cells f was off by 1.4e-6 where the path grazes the corner and the loss rises
-  ~600 dB/m). There the reference needs care too: a plain central difference of J with
-  step 1e-5 m is off by 3e-6, so the reference is its Richardson extrapolation from steps
-  1e-5 and 5e-6 m (error O(e^4)); f agrees with it to 1.4e-8 at the worst point and to
-  3e-10 in the shadow.
+  The covariates' gradients are analytic (one walk of each path on dual numbers,
+  trend.hpp; the central differences of 1e-5 cells they replace left 1.4e-8 where the path
+  grazes the corner and the loss rises ~600 dB/m). There the reference needs care: a plain
+  central difference of J with step 1e-5 m is off by 3e-6, so the reference is its
+  Richardson extrapolation from steps 2e-5 and 1e-5 m (error O(e^4)); f agrees with it to
+  1e-8 (3.4e-9 at the worst point, rounding in the reference: with steps 1e-5 and
+  5e-6 m the worst is 6e-9).
 * The scenario key ``controller.lambda_eval`` reaches the kernel (each robot's own model,
   online learning's latest), and bad input is a ValueError / TypeError naming it.
 """
@@ -266,7 +267,7 @@ def test_the_wall_points_are_where_j_is_smooth() -> None:
     same cells from every point of the difference stencil; both sides of the wall and both
     NLOS and LOS-with-diffraction points are checked."""
     x0, x1, y0, y1 = 20.0, 22.0, 14.0, 26.0
-    e = 1e-5
+    e = 2e-5
     g = WALL_OBS.geometry_at(np.array([p for p, _ in WALL_CHECKED]), BASE, 0.5, 2.4e9)
     assert (~g.los).sum() >= 5 and (g.los & (g.diffraction_db > 0.5)).sum() >= 3
     assert (g.los & (g.diffraction_db == 0.0)).sum() >= 1
@@ -286,7 +287,7 @@ def test_the_wall_points_are_where_j_is_smooth() -> None:
 def test_exact_f_next_to_a_wall_is_the_finite_difference_gradient_of_J(solver: str, k: int) -> None:
     model = _wall_model(solver, k)
     mean, std = model.predict(np.array([p for p, _ in WALL_CHECKED]), return_std=True)
-    e = 1e-5
+    e = 2e-5
     share = []
     for n, (xy, offset) in enumerate(WALL_CHECKED):
         xi = np.array(xy)
@@ -306,7 +307,7 @@ def test_exact_f_next_to_a_wall_is_the_finite_difference_gradient_of_J(solver: s
         assert np.linalg.norm(f) > 1e-2
         np.testing.assert_allclose(f, grad[0] * A + lam[0] * np.asarray(B), rtol=1e-12, atol=0)
         err = float(np.linalg.norm(f - fd) / np.linalg.norm(f))
-        assert err < 1e-6, (xy, f, fd, err)
+        assert err < 1e-8, (xy, f, fd, err)
         share.append(np.linalg.norm(grad[0]) * A / np.linalg.norm(f))
     assert min(share) < 0.1 and max(share) > 0.9, share
 

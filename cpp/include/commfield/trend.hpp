@@ -18,14 +18,16 @@
 /// (it does not exist on the LOS boundary); nlos_log_distance's is nlos * grad gamma2
 /// (analytic). diffraction_db and obstructed_length come from a profile walk over the cell
 /// lattice: piecewise smooth, with kinks where the walk gains or loses a lattice crossing or
-/// the principal edge changes, so their gradients are central differences with the step
-/// kFdStepCells * cell (one-sided at the workspace's edge). The step is far below the
-/// half-cell spacing of those kinks (a difference straddles one with probability ~4e-5).
-/// Its truncation error matters where a path grazes an edge near the robot: there the loss
-/// rises by several dB within a centimetre (|grad| ~ 600 dB/m, third derivative ~2e6 dB/m^3
-/// measured beside a wall's corner on 0.5 m cells), and a step of 1e-4 cells left 1.4e-6 of
-/// the gradient, 1e-5 cells leaves 1.4e-8 (tests/python/test_exact_lambda.py, Eq. 9 next to
-/// a wall). Rounding in the loss (~1e-14 relative, a few 1e-13 dB) stays below 1e-7 dB/m.
+/// the principal edge changes. Their gradients are analytic: each path is walked once on
+/// dual numbers carrying d/dx and d/dy (Obstacles::at with GeometryGradients), which
+/// differentiates the lattice crossings, the bilinear profile heights, the ray height, each
+/// edge's nu, J(nu) and the Deygout construction; at a kink the gradient is that of the
+/// piece the point lies in. Against Richardson-extrapolated central differences they agree
+/// to 1e-8 relative away from the kinks (tests/python/test_geometry_gradients.py), also where
+/// a path grazes an edge near the robot and the loss rises by several dB within a
+/// centimetre (|grad| ~ 600 dB/m beside a wall's corner on 0.5 m cells,
+/// tests/python/test_exact_lambda.py), where the central differences of 1e-5 cells used
+/// before left 1.4e-8 of the gradient, and up to 4e-6 with Deygout's loss on the city map.
 #include <memory>
 #include <string>
 #include <vector>
