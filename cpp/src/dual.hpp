@@ -2,7 +2,8 @@
 // Private: a forward-mode dual number carrying a value and its derivatives d/dx and d/dy, so
 // that code written for a scalar type T gives, run once with T = Dual, a function and its
 // gradient with respect to a 2-D position. The value part is computed with the operations the
-// same code performs on doubles, so it equals the double instantiation's result. Comparisons
+// same code performs on doubles, so it equals the double instantiation's result to rounding
+// (not always bit for bit: with FMA the compiler may contract the two differently). Comparisons
 // look at the value only: at a branch or a min/max the derivative is that of the branch taken
 // (one-sided where two branches meet).
 #include <cmath>
@@ -26,10 +27,14 @@ inline double value(double a) { return a; }
 inline double value(const Dual& a) { return a.v; }
 
 inline Dual operator-(const Dual& a) { return {-a.v, -a.dx, -a.dy}; }
-inline Dual operator+(const Dual& a, const Dual& b) { return {a.v + b.v, a.dx + b.dx, a.dy + b.dy}; }
+inline Dual operator+(const Dual& a, const Dual& b) {
+  return {a.v + b.v, a.dx + b.dx, a.dy + b.dy};
+}
 inline Dual operator+(const Dual& a, double b) { return {a.v + b, a.dx, a.dy}; }
 inline Dual operator+(double a, const Dual& b) { return {a + b.v, b.dx, b.dy}; }
-inline Dual operator-(const Dual& a, const Dual& b) { return {a.v - b.v, a.dx - b.dx, a.dy - b.dy}; }
+inline Dual operator-(const Dual& a, const Dual& b) {
+  return {a.v - b.v, a.dx - b.dx, a.dy - b.dy};
+}
 inline Dual operator-(const Dual& a, double b) { return {a.v - b, a.dx, a.dy}; }
 inline Dual operator-(double a, const Dual& b) { return {a - b.v, -b.dx, -b.dy}; }
 inline Dual operator*(const Dual& a, const Dual& b) {

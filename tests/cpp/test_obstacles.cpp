@@ -391,10 +391,11 @@ TEST(Obstacles, LossIsContinuousAlongALine) {
   }
 }
 
-// at() with gradients walks each path once on dual numbers: its values are at()'s bit for
-// bit (both edge methods, a base inside and outside the workspace, and without the loss),
-// and its gradients are Richardson-extrapolated central differences of at()'s values
-// wherever the two step pairs agree (no kink of the walk in the stencil).
+// at() with gradients walks each path once on dual numbers: its values are at()'s (the same
+// LOS and crossings, the lengths and losses to rounding; both edge methods, a base inside
+// and outside the workspace, and without the loss), and its gradients are the Richardson-
+// extrapolated central differences of at()'s values wherever the two step pairs agree (no
+// kink of the walk in the stencil).
 TEST(Obstacles, GradientsAreOneDualWalkAndTheDifferencesOfItsValues) {
   std::mt19937 rng(5);
   const Grid g(0.0, 0.0, 0.5, 60, 50);
@@ -415,11 +416,16 @@ TEST(Obstacles, GradientsAreOneDualWalkAndTheDifferencesOfItsValues) {
       const auto v0 = o.at(b, q, r);
       EXPECT_TRUE((v.los == v0.los).all());
       EXPECT_TRUE((v.crossings.array() == v0.crossings.array()).all());
-      EXPECT_TRUE((v.obstructed_length.array() == v0.obstructed_length.array()).all());
-      EXPECT_TRUE((v.diffraction_db.array() == v0.diffraction_db.array()).all());
+      // The continuous values to rounding: the compiler may fuse the dual number's
+      // multiply-adds differently (27 of 600 losses differ, by at most 1.1e-13 dB).
+      const auto near = [](const commfield::Vector& a, const commfield::Vector& b) {
+        return ((a - b).array().abs() <= 1e-14 * (1.0 + b.array().abs())).all();
+      };
+      EXPECT_TRUE(near(v.obstructed_length, v0.obstructed_length));
+      EXPECT_TRUE(near(v.diffraction_db, v0.diffraction_db));
       commfield::GeometryGradients no_loss;
       const auto w = o.at(b, q, r, no_loss, false);
-      EXPECT_TRUE((w.obstructed_length.array() == v0.obstructed_length.array()).all());
+      EXPECT_TRUE(near(w.obstructed_length, v0.obstructed_length));
       EXPECT_TRUE((w.diffraction_db.array() == 0.0).all());
       EXPECT_TRUE((no_loss.obstructed_length.array() == grad.obstructed_length.array()).all());
       for (int axis = 0; axis < 2; ++axis) {

@@ -170,9 +170,11 @@ class Obstacles {
   /// (forward-mode differentiation of the crossings, the bilinear profile, the ray height,
   /// each edge's nu, J(nu) and the Deygout construction). Both are piecewise smooth: where
   /// the walk gains or loses a lattice crossing, the principal edge changes or a max/min
-  /// switches branch, the gradient is that of the branch taken at (x, y). The values equal
-  /// at()'s. With `diffraction` false the profile is not sampled and diffraction_db and its
-  /// gradient are 0.
+  /// switches branch, the gradient is that of the branch taken at (x, y). The values are
+  /// at()'s: the same los and crossings, obstructed_length and diffraction_db to rounding
+  /// (~1e-15 relative; the compiler may fuse the dual number's multiply-adds differently
+  /// from the double walk's, so use at() where the values must be its bit for bit). With
+  /// `diffraction` false the profile is not sampled and diffraction_db and its gradient are 0.
   GeometryArrays at(const Base& base, PointsRef points, const Radio& radio,
                     GeometryGradients& grad, bool diffraction = true) const;
   /// @brief path() to every cell centre, entry flat(i, j) (OpenMP over cells).
