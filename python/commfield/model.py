@@ -221,10 +221,11 @@ class ChannelModel:
 
     As without obstacles, theta is profiled out of the likelihood by GLS and the MLE is over
     (zeta2, beta, omega2) only; the prediction plugs the fitted theta in (Eq. 4: the
-    variance does not depend on the trend). The gradients of the mean are analytic except
-    for ``diffraction_db`` and ``obstructed_length``, which are central differences with a
-    step of 1e-5 cells (both come from a walk over the cell lattice and are only piecewise
-    smooth); ``nlos`` and ``crossings`` are piecewise constant, their gradient is 0 (it does
+    variance does not depend on the trend). The gradients of the mean are analytic, also
+    for ``diffraction_db`` and ``obstructed_length`` (both come from a walk over the cell
+    lattice, walked once on dual numbers for their gradient, and are only piecewise smooth:
+    at a kink the gradient is that of the piece the point lies in); ``nlos`` and
+    ``crossings`` are piecewise constant, their gradient is 0 (it does
     not exist on a LOS/NLOS boundary, where the mean jumps). A covariate that is constant
     over the samples (``nlos`` with every sample in line of sight) makes the fit a
     ValueError naming it. Samples and queries must lie in the obstacle map's workspace; they
