@@ -41,6 +41,23 @@ void register_likelihoods(py::module_& m) {
           py::arg("theta"),
           "(loglik, grad, trend (K_PL, n_PL, c...)) at theta = log(zeta2, beta, omega2)")
       .def(
+          "concentrated",
+          [](const Likelihood& l, const Eigen::Vector2d& eta, int order) {
+            const ConcentratedPoint c = released([&] { return l.concentrated(eta, order); });
+            py::dict d;
+            d["log_likelihood"] = c.log_likelihood;
+            d["zeta2"] = c.zeta2;
+            d["trend"] = c.trend;
+            d["gradient"] = c.gradient;
+            d["hessian"] = c.hessian;
+            d["information"] = c.information;
+            return d;
+          },
+          py::arg("eta"), py::arg("order") = 2,
+          "zeta2 and the trend profiled out at eta = log(beta, omega2 / zeta2): dict of "
+          "log_likelihood, zeta2, trend, gradient and hessian in eta (order >= 1, 2), "
+          "information of full at the profiled point (order 2)")
+      .def(
           "full",
           [](const Likelihood& l, const ChannelParams& p) {
             Vector g;

@@ -38,18 +38,22 @@ Subsample strided(const PointsRef& X, const VectorRef& y, Eigen::Index size) {
 
 namespace {
 
+template <int N>
 struct Tracker {
-  const LogLikelihood* f;
+  using Point = Eigen::Matrix<double, N, 1>;
+  const LogLikelihoodN<N>* f;
   int evaluations = 0;
   double best = -std::numeric_limits<double>::infinity();
-  Eigen::Vector3d best_x = Eigen::Vector3d::Zero();
+  Point best_x = Point::Zero();
 };
 
+template <int N>
 double objective(unsigned n, const double* x, double* grad, void* data) {
-  auto* t = static_cast<Tracker*>(data);
+  using Point = Eigen::Matrix<double, N, 1>;
+  auto* t = static_cast<Tracker<N>*>(data);
   ++t->evaluations;
-  const Eigen::Vector3d th(x[0], x[1], x[2]);
-  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  const Point th = Eigen::Map<const Point>(x);
+  Point g = Point::Zero();
   double ll = (*t->f)(th, grad ? &g : nullptr);
   if (!std::isfinite(ll)) {
     ll = -1e300;  // not positive definite: a wall, not a NaN
@@ -66,23 +70,26 @@ double objective(unsigned n, const double* x, double* grad, void* data) {
 
 }  // namespace
 
-BoxMaximum maximise(const LogLikelihood& f, nlopt::algorithm algorithm,
-                    const Eigen::Vector3d& start, const Eigen::Vector3d& lo,
-                    const Eigen::Vector3d& hi, const BoxSettings& s) {
-  Tracker t{&f};
-  nlopt::opt opt(algorithm, 3);  // RAII: the handle is freed with `opt`
-  opt.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + 3));
-  opt.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + 3));
-  opt.set_max_objective(objective, &t);
+template <int N>
+BoxMaximumN<N> maximise(const LogLikelihoodN<N>& f, nlopt::algorithm algorithm,
+                        const Eigen::Matrix<double, N, 1>& start,
+                        const Eigen::Matrix<double, N, 1>& lo,
+                        const Eigen::Matrix<double, N, 1>& hi, const BoxSettings& s) {
+  using Point = Eigen::Matrix<double, N, 1>;
+  Tracker<N> t{&f};
+  nlopt::opt opt(algorithm, N);  // RAII: the handle is freed with `opt`
+  opt.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + N));
+  opt.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + N));
+  opt.set_max_objective(objective<N>, &t);
   opt.set_xtol_rel(s.xtol_rel);
   if (s.xtol_abs > 0) opt.set_xtol_abs(s.xtol_abs);
   if (s.ftol_abs > 0) opt.set_ftol_abs(s.ftol_abs);
   opt.set_maxeval(s.max_evaluations);
   if (s.vector_storage > 0) opt.set_vector_storage(static_cast<unsigned>(s.vector_storage));
   if (!s.initial_step.empty()) opt.set_initial_step(s.initial_step);
-  std::vector<double> x(start.data(), start.data() + 3);
+  std::vector<double> x(start.data(), start.data() + N);
   double fx = -std::numeric_limits<double>::infinity();
-  BoxMaximum r{start, fx, nlopt::FAILURE, false, false, 0};
+  BoxMaximumN<N> r{start, fx, nlopt::FAILURE, false, false, 0};
   try {
     r.code = opt.optimize(x, fx);
   } catch (const nlopt::roundoff_limited&) {
@@ -92,7 +99,7 @@ BoxMaximum maximise(const LogLikelihood& f, nlopt::algorithm algorithm,
   } catch (const std::exception&) {
     r.threw = true;
   }
-  r.theta = Eigen::Vector3d(x[0], x[1], x[2]);
+  r.theta = Eigen::Map<const Point>(x.data());
   r.ll = fx;
   if (t.best > fx) {  // the best point evaluated (NLopt may stop elsewhere after a failure)
     r.theta = t.best_x;
@@ -102,5 +109,12 @@ BoxMaximum maximise(const LogLikelihood& f, nlopt::algorithm algorithm,
   r.evaluations = t.evaluations;
   return r;
 }
+
+template BoxMaximumN<2> maximise<2>(const LogLikelihoodN<2>&, nlopt::algorithm,
+                                    const Eigen::Vector2d&, const Eigen::Vector2d&,
+                                    const Eigen::Vector2d&, const BoxSettings&);
+template BoxMaximumN<3> maximise<3>(const LogLikelihoodN<3>&, nlopt::algorithm,
+                                    const Eigen::Vector3d&, const Eigen::Vector3d&,
+                                    const Eigen::Vector3d&, const BoxSettings&);
 
 }  // namespace commfield::detail

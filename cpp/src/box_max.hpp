@@ -37,22 +37,37 @@ struct BoxSettings {
   int vector_storage = 0;             ///< L-BFGS memory; 0: NLopt's own
 };
 
-struct BoxMaximum {
-  Eigen::Vector3d theta;  ///< the best point evaluated (log parameters)
-  double ll;              ///< its value
-  nlopt::result code;     ///< NLopt's stop reason (FAILURE when it threw)
-  bool threw;             ///< NLopt stopped with an exception (other than roundoff)
-  bool failed;            ///< it threw, or no evaluated point was finite
+/// A maximum found in N dimensions (N = 3: the log covariance parameters; N = 2: the
+/// concentrated likelihood's (ln beta, ln r) with zeta2 profiled out).
+template <int N>
+struct BoxMaximumN {
+  Eigen::Matrix<double, N, 1> theta;  ///< the best point evaluated (log parameters)
+  double ll;                          ///< its value
+  nlopt::result code;                 ///< NLopt's stop reason (FAILURE when it threw)
+  bool threw;                         ///< NLopt stopped with an exception (other than roundoff)
+  bool failed;                        ///< it threw, or no evaluated point was finite
   int evaluations;
 };
+using BoxMaximum = BoxMaximumN<3>;
 
 /// f(theta, grad) -> the log-likelihood at theta, filling grad when it is not null (only
 /// gradient-based algorithms ask). A non-finite value counts as a wall (-1e300). Returns
 /// the best point evaluated, which after a failure can differ from where NLopt stopped.
 /// std::bad_alloc propagates; other exceptions inside NLopt mark the result failed.
-using LogLikelihood = std::function<double(const Eigen::Vector3d&, Eigen::Vector3d*)>;
-BoxMaximum maximise(const LogLikelihood& f, nlopt::algorithm algorithm,
-                    const Eigen::Vector3d& start, const Eigen::Vector3d& lo,
-                    const Eigen::Vector3d& hi, const BoxSettings& settings);
+template <int N>
+using LogLikelihoodN =
+    std::function<double(const Eigen::Matrix<double, N, 1>&, Eigen::Matrix<double, N, 1>*)>;
+using LogLikelihood = LogLikelihoodN<3>;
+template <int N>
+BoxMaximumN<N> maximise(const LogLikelihoodN<N>& f, nlopt::algorithm algorithm,
+                        const Eigen::Matrix<double, N, 1>& start,
+                        const Eigen::Matrix<double, N, 1>& lo,
+                        const Eigen::Matrix<double, N, 1>& hi, const BoxSettings& settings);
+extern template BoxMaximumN<2> maximise<2>(const LogLikelihoodN<2>&, nlopt::algorithm,
+                                           const Eigen::Vector2d&, const Eigen::Vector2d&,
+                                           const Eigen::Vector2d&, const BoxSettings&);
+extern template BoxMaximumN<3> maximise<3>(const LogLikelihoodN<3>&, nlopt::algorithm,
+                                           const Eigen::Vector3d&, const Eigen::Vector3d&,
+                                           const Eigen::Vector3d&, const BoxSettings&);
 
 }  // namespace commfield::detail

@@ -60,7 +60,85 @@ detail::BoxMaximum local_opt(const Likelihood& lik, nlopt::algorithm alg,
   const detail::LogLikelihood f = [&lik](const Eigen::Vector3d& th, Eigen::Vector3d* g) {
     return lik.profiled(th, g);
   };
-  return detail::maximise(f, alg, start, lo, hi, s);
+  return detail::maximise<3>(f, alg, start, lo, hi, s);
+}
+
+// A short L-BFGS run on lik's concentrated log-likelihood (zeta2 profiled out) in
+// eta = (ln beta, ln r).
+detail::BoxMaximumN<2> local_opt_concentrated(const Likelihood& lik, const Eigen::Vector2d& start,
+                                              const Eigen::Vector2d& lo,
+                                              const Eigen::Vector2d& hi, int maxeval,
+                                              double xtol, double ftol) {
+  detail::BoxSettings s;
+  s.max_evaluations = maxeval;
+  s.xtol_rel = xtol;
+  s.ftol_abs = ftol;
+  s.vector_storage = 10;
+  const detail::LogLikelihoodN<2> f = [&lik](const Eigen::Vector2d& eta, Eigen::Vector2d* g) {
+    const ConcentratedPoint c = lik.concentrated(eta, g ? 1 : 0);
+    if (g) *g = c.gradient;
+    return c.log_likelihood;
+  };
+  return detail::maximise<2>(f, nlopt::LD_LBFGS, start.cwiseMax(lo).cwiseMin(hi), lo, hi, s);
+}
+
+struct NewtonResult {
+  ConcentratedPoint point;  // the last accepted point, with its Hessian and information
+  Eigen::Vector2d eta;
+  bool converged = false;
+  int evaluations = 0;
+};
+
+// Newton's method with the exact Hessian on the concentrated log-likelihood, inside the box
+// [lo, hi] in eta, from `start`. Each step is -H^{-1} g with H's eigenvalues made negative
+// (an ascent direction where the surface is not concave), at most 2 in ln units, halved
+// until the log-likelihood does not fall; components pushing out through an active bound
+// are dropped. Converged when the step's first-order gain g^T d (twice the quadratic
+// model's) is below 1e-8: the log-likelihood is then within about 5e-9 of the maximum
+// (the convergence is quadratic, the step would gain about g^T d / 2).
+NewtonResult newton_concentrated(const Likelihood& lik, const Eigen::Vector2d& start,
+                                 const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
+                                 int max_evaluations) {
+  NewtonResult r;
+  r.eta = start.cwiseMax(lo).cwiseMin(hi);
+  r.point = lik.concentrated(r.eta, 2);
+  r.evaluations = 1;
+  while (r.evaluations < max_evaluations) {
+    const ConcentratedPoint& p = r.point;
+    if (!std::isfinite(p.log_likelihood) || !p.gradient.allFinite() || !p.hessian.allFinite())
+      return r;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(p.hessian);
+    Eigen::Vector2d ev = es.eigenvalues();
+    const double floor = 1e-10 * std::max(1.0, ev.cwiseAbs().maxCoeff());
+    for (int k = 0; k < 2; ++k) ev(k) = -std::max(std::abs(ev(k)), floor);
+    Eigen::Vector2d d =
+        -es.eigenvectors() * (es.eigenvectors().transpose() * p.gradient).cwiseQuotient(ev);
+    for (int k = 0; k < 2; ++k)
+      if ((r.eta(k) <= lo(k) && d(k) < 0) || (r.eta(k) >= hi(k) && d(k) > 0)) d(k) = 0;
+    const double gain = p.gradient.dot(d);
+    if (gain <= 1e-8) {
+      r.converged = true;
+      return r;
+    }
+    double step = std::min(1.0, 2.0 / d.cwiseAbs().maxCoeff());
+    bool moved = false;
+    while (!moved && step > 1e-6 && r.evaluations < max_evaluations) {
+      const Eigen::Vector2d trial = (r.eta + step * d).cwiseMax(lo).cwiseMin(hi);
+      ConcentratedPoint c = lik.concentrated(trial, 2);
+      ++r.evaluations;
+      if (std::isfinite(c.log_likelihood) && c.log_likelihood >= p.log_likelihood) {
+        r.point = std::move(c);
+        r.eta = trial;
+        moved = true;
+      }
+      step *= 0.25;
+    }
+    if (!moved) {
+      r.converged = gain < 1e-6;  // no step gains: at the optimum to within rounding
+      return r;
+    }
+  }
+  return r;
 }
 
 Eigen::Vector3d clip(const Eigen::Vector3d& v, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
@@ -69,18 +147,18 @@ Eigen::Vector3d clip(const Eigen::Vector3d& v, const Eigen::Vector3d& lo, const 
 
 }  // namespace
 
-Vector standard_errors(const Likelihood& lik, const ChannelParams& p,
-                       const std::vector<bool>& fixed, std::string* message) {
-  const int np = lik.n_params();
-  if (static_cast<int>(fixed.size()) != np)
-    throw std::invalid_argument("standard_errors: `fixed` needs one flag per parameter");
+namespace {
+
+// Standard errors from an observed information `info` (all parameters), `fixed` left NaN.
+Vector errors_from_information(const Matrix& info, const std::vector<bool>& fixed,
+                               std::string* message) {
+  const int np = static_cast<int>(info.rows());
   Vector se = Vector::Constant(np, kNaN);
   std::vector<int> free;
   for (int k = 0; k < np; ++k)
     if (!fixed[k]) free.push_back(k);
   if (free.empty()) return se;
   const int nf = static_cast<int>(free.size());
-  const Matrix info = lik.observed_information(p);  // analytic: no finite differences
   Matrix h(nf, nf);
   for (int a = 0; a < nf; ++a)
     for (int b = 0; b < nf; ++b) h(b, a) = info(free[b], free[a]);
@@ -93,6 +171,148 @@ Vector standard_errors(const Likelihood& lik, const ChannelParams& p,
   for (int a = 0; a < nf; ++a) se(free[a]) = std::sqrt(cov(a, a));
   return se;
 }
+
+}  // namespace
+
+Vector standard_errors(const Likelihood& lik, const ChannelParams& p,
+                       const std::vector<bool>& fixed, std::string* message) {
+  const int np = lik.n_params();
+  if (static_cast<int>(fixed.size()) != np)
+    throw std::invalid_argument("standard_errors: `fixed` needs one flag per parameter");
+  if (std::all_of(fixed.begin(), fixed.end(), [](bool f) { return f; }))
+    return Vector::Constant(np, kNaN);
+  // analytic: no finite differences
+  return errors_from_information(lik.observed_information(p), fixed, message);
+}
+
+namespace {
+
+// Where a local search of the covariance parameters ended.
+struct Optimum {
+  Eigen::Vector3d theta;  // ln(zeta2, beta, omega2)
+  double ll = -std::numeric_limits<double>::infinity();
+  Eigen::Vector3d grad;   // of the profiled log-likelihood in theta
+  Vector trend;
+  Matrix information;     // of `full` at the optimum; empty: not computed yet
+  bool failed = true;
+};
+
+// Fast path: zeta2 profiled out in closed form (Likelihood::concentrated), short L-BFGS
+// runs in eta = (ln beta, ln r) from every start on `explore`, in parallel, then Newton's
+// method with the exact Hessian on all the data from the best. Its optimum is the 3-D
+// one when zeta2 and omega2 end strictly inside their bounds; otherwise (or when Newton
+// does not converge) `failed` is set and the box search below takes over.
+Optimum fit_concentrated(const Likelihood& lik, const Likelihood& explore,
+                         const std::vector<Eigen::Vector3d>& starts, const Eigen::Vector3d& llo,
+                         const Eigen::Vector3d& lhi, const MleOptions& opt, int& evaluations) {
+  Optimum out;
+  const Eigen::Vector2d elo(llo(1), llo(2) - lhi(0)), ehi(lhi(1), lhi(2) - llo(0));
+  const int ns = static_cast<int>(starts.size());
+  std::vector<detail::BoxMaximumN<2>> runs(
+      ns, {Eigen::Vector2d::Zero(), -std::numeric_limits<double>::infinity(), nlopt::FAILURE,
+           false, true, 0});
+  std::vector<std::exception_ptr> errors(ns);
+#pragma omp parallel for schedule(dynamic, 1) if (ns > 1 && explore.size() < lapack::kSerialSize)
+  for (int k = 0; k < ns; ++k) {
+    try {
+      const Eigen::Vector2d eta(starts[k](1), starts[k](2) - starts[k](0));
+      // Loose: the run only has to find its basin; Newton's method polishes the best.
+      runs[k] = local_opt_concentrated(explore, eta, elo, ehi, std::min(30, opt.max_evaluations),
+                                       1e-3, 1e-6);
+    } catch (...) {
+      errors[k] = std::current_exception();
+    }
+  }
+  int best = -1;
+  for (int k = 0; k < ns; ++k) {
+    if (errors[k]) std::rethrow_exception(errors[k]);
+    evaluations += runs[k].evaluations;
+    if (!runs[k].failed && (best < 0 || runs[k].ll > runs[best].ll)) best = k;
+  }
+  if (best < 0) return out;
+  const NewtonResult nr =
+      newton_concentrated(lik, runs[best].theta, elo, ehi, opt.max_evaluations);
+  evaluations += nr.evaluations;
+  if (!nr.converged) return out;
+  const ConcentratedPoint& c = nr.point;
+  out.theta << std::log(c.zeta2), nr.eta(0), nr.eta(1) + std::log(c.zeta2);
+  for (int k = 0; k < 3; ++k) {
+    const double tol = 1e-6 * std::max(1.0, std::abs(llo(k)));
+    if (!(out.theta(k) > llo(k) + tol && out.theta(k) < lhi(k) - tol)) return out;
+  }
+  out.ll = c.log_likelihood;
+  // d/d ln zeta2 at fixed omega2 is -d/d ln omega2 where d/d ln zeta2 at fixed r vanishes.
+  out.grad << -c.gradient(1), c.gradient(0), c.gradient(1);
+  out.trend = c.trend;
+  out.information = c.information;
+  out.failed = false;
+  return out;
+}
+
+// The search in the box of ln(zeta2, beta, omega2): short L-BFGS runs from every start on
+// `explore`, the best polished with L-BFGS on all the data, BOBYQA when the gradient is not
+// small there. For optima at a bound of zeta2 or omega2, and when the fast path fails.
+Optimum fit_box(const Likelihood& lik, const Likelihood& explore, bool subsampled,
+                const std::vector<Eigen::Vector3d>& starts, const Eigen::Vector3d& llo,
+                const Eigen::Vector3d& lhi, const MleOptions& opt, int& evaluations,
+                std::string& optimizer, std::string& message) {
+  detail::BoxMaximum best{Eigen::Vector3d::Zero(), -std::numeric_limits<double>::infinity(),
+                          nlopt::FAILURE, false, true, 0};
+  // The starts run in parallel, one BLAS thread each (the explored likelihood has at most
+  // kExploreSize samples, below lapack::kSerialSize); the best is then picked in start
+  // order, ties to the earlier start, so the result does not depend on the threads.
+  const int ns = static_cast<int>(starts.size());
+  std::vector<detail::BoxMaximum> runs(ns, best);
+  std::vector<std::exception_ptr> errors(ns);
+#pragma omp parallel for schedule(dynamic, 1) if (ns > 1 && explore.size() < lapack::kSerialSize)
+  for (int k = 0; k < ns; ++k) {
+    try {
+      runs[k] = local_opt(explore, nlopt::LD_LBFGS, clip(starts[k], llo, lhi), llo, lhi,
+                          std::min(30, opt.max_evaluations), 1e-4);
+    } catch (...) {
+      errors[k] = std::current_exception();
+    }
+  }
+  for (int k = 0; k < ns; ++k) {
+    if (errors[k]) std::rethrow_exception(errors[k]);
+    evaluations += runs[k].evaluations;
+    if (!runs[k].failed && runs[k].ll > best.ll) best = runs[k];
+  }
+  if (subsampled && !best.failed) best.ll = lik.profiled(best.theta);
+  if (best.failed) {
+    message += " gradient-based starts failed;";
+  } else {
+    detail::BoxMaximum r = local_opt(lik, nlopt::LD_LBFGS, best.theta, llo, lhi,
+                                     opt.max_evaluations, opt.xtol_rel);
+    evaluations += r.evaluations;
+    if (!r.failed && r.ll >= best.ll) best = r;
+  }
+  Eigen::Vector3d g;
+  double ll = best.failed ? -std::numeric_limits<double>::infinity() : lik.profiled(best.theta, &g);
+  if (best.failed || projected_gradient_norm(g, best.theta, llo, lhi) > 1e-3) {
+    // Derivative-free fallback from the best point so far.
+    const Eigen::Vector3d from = best.failed ? clip(starts[0], llo, lhi) : best.theta;
+    detail::BoxMaximum r = local_opt(lik, nlopt::LN_BOBYQA, from, llo, lhi,
+                                     opt.max_evaluations, opt.xtol_rel);
+    evaluations += r.evaluations;
+    if (!r.failed && (best.failed || r.ll > best.ll)) {
+      best = r;
+      optimizer = "LN_BOBYQA";
+      message += " derivative-free fallback used;";
+    }
+    if (!best.failed) ll = lik.profiled(best.theta, &g);
+  }
+  Optimum out;
+  if (best.failed) return out;
+  out.theta = best.theta;
+  out.ll = ll;
+  out.grad = g;
+  lik.profiled(best.theta, nullptr, &out.trend);
+  out.failed = false;
+  return out;
+}
+
+}  // namespace
 
 FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& opt,
                   std::shared_ptr<const TrendCovariates> covariates) {
@@ -142,69 +362,27 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   }
   const Likelihood& explore = sub ? *sub : lik;
   int evaluations = 0;
-  detail::BoxMaximum best{Eigen::Vector3d::Zero(), -std::numeric_limits<double>::infinity(),
-                          nlopt::FAILURE, false, true, 0};
-  // The starts run in parallel, one BLAS thread each (the explored likelihood has at most
-  // kExploreSize samples, below lapack::kSerialSize); the best is then picked in start
-  // order, ties to the earlier start, so the result does not depend on the threads.
-  const int ns = static_cast<int>(starts.size());
-  std::vector<detail::BoxMaximum> runs(ns, best);
-  std::vector<std::exception_ptr> errors(ns);
-#pragma omp parallel for schedule(dynamic, 1) if (ns > 1 && explore.size() < lapack::kSerialSize)
-  for (int k = 0; k < ns; ++k) {
-    try {
-      runs[k] = local_opt(explore, nlopt::LD_LBFGS, clip(starts[k], llo, lhi), llo, lhi,
-                          std::min(30, opt.max_evaluations), 1e-4);
-    } catch (...) {
-      errors[k] = std::current_exception();
-    }
-  }
-  for (int k = 0; k < ns; ++k) {
-    if (errors[k]) std::rethrow_exception(errors[k]);
-    evaluations += runs[k].evaluations;
-    if (!runs[k].failed && runs[k].ll > best.ll) best = runs[k];
-  }
-  if (sub && !best.failed) best.ll = lik.profiled(best.theta);
   std::string message;
   std::string optimizer = "LD_LBFGS";
-  if (best.failed) {
-    message += " gradient-based starts failed;";
-  } else {
-    detail::BoxMaximum r = local_opt(lik, nlopt::LD_LBFGS, best.theta, llo, lhi,
-                                     opt.max_evaluations, opt.xtol_rel);
-    evaluations += r.evaluations;
-    if (!r.failed && r.ll >= best.ll) best = r;
-  }
-  Eigen::Vector3d g;
-  double ll = best.failed ? -std::numeric_limits<double>::infinity() : lik.profiled(best.theta, &g);
-  if (best.failed || projected_gradient_norm(g, best.theta, llo, lhi) > 1e-3) {
-    // Derivative-free fallback from the best point so far.
-    const Eigen::Vector3d from = best.failed ? clip(starts[0], llo, lhi) : best.theta;
-    detail::BoxMaximum r = local_opt(lik, nlopt::LN_BOBYQA, from, llo, lhi,
-                                     opt.max_evaluations, opt.xtol_rel);
-    evaluations += r.evaluations;
-    if (!r.failed && (best.failed || r.ll > best.ll)) {
-      best = r;
-      optimizer = "LN_BOBYQA";
-      message += " derivative-free fallback used;";
-    }
-    if (!best.failed) ll = lik.profiled(best.theta, &g);
-  }
+  Optimum best = fit_concentrated(lik, explore, starts, llo, lhi, opt, evaluations);
+  const bool fast = !best.failed;
+  if (!fast)
+    best = fit_box(lik, explore, sub != nullptr, starts, llo, lhi, opt, evaluations, optimizer,
+                   message);
   if (best.failed)
     throw std::domain_error("maximum likelihood failed from every start: the covariance was "
                             "never positive definite; check for duplicate positions");
 
-  Vector trend;
-  lik.profiled(best.theta, nullptr, &trend);
+  const Vector& trend = best.trend;
   const Eigen::Vector3d c = best.theta.array().exp();
   const int nt = lik.trend_size();
   FitResult out;
   out.params = ChannelParams{trend(0), trend(1), c(0), c(1), c(2), trend.tail(nt - 2)};
   FitReport& rep = out.report;
   rep.method = "mle";
-  rep.log_likelihood = ll;
+  rep.log_likelihood = best.ll;
   rep.n_evaluations = evaluations;
-  const double pg = projected_gradient_norm(g, best.theta, llo, lhi);
+  const double pg = projected_gradient_norm(best.grad, best.theta, llo, lhi);
   rep.converged = pg <= 1e-3;
   std::vector<bool> fixed(static_cast<std::size_t>(lik.n_params()), false);
   for (int k = 0; k < 3; ++k) {
@@ -217,10 +395,14 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   std::ostringstream msg;
   msg << optimizer << " from " << opt.n_starts << " starts";
   if (sub) msg << " (explored on " << sub->size() << " of " << lik.size() << " samples)";
+  if (fast) msg << ", zeta2 profiled out, Newton polish";
   msg << "; projected gradient " << pg << ";" << message;
   rep.message = msg.str();
   std::string se_msg;
-  rep.stderr_ = standard_errors(lik, out.params, fixed, &se_msg);
+  // The fast path's last Newton point is the optimum: its information is already there.
+  rep.stderr_ = best.information.size() > 0
+                    ? errors_from_information(best.information, fixed, &se_msg)
+                    : standard_errors(lik, out.params, fixed, &se_msg);
   rep.message += se_msg;
   return out;
 }

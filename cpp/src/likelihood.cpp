@@ -17,7 +17,34 @@ namespace commfield {
 
 namespace {
 constexpr double kLog2Pi = 1.8378770664093453;
+
+// The sums in the gradient of the log-likelihood: with S the lower triangle of an inverse
+// covariance (dpotri) and alpha = S e, tr(S R), tr(S R o D), tr(S), alpha^T R alpha and
+// alpha^T (R o D) alpha.
+struct Traces {
+  double tr_r = 0, tr_rd = 0, tr_i = 0, q_r = 0, q_rd = 0;
+};
+Traces gradient_traces(const Matrix& s, const Matrix& r, const Matrix& d, const Vector& alpha) {
+  const Eigen::Index m = s.rows();
+  double tr_r = 0, tr_rd = 0, tr_i = 0, q_r = 0, q_rd = 0;
+  // Parallel only when the M^2/2 loop outweighs the cost of starting threads.
+#pragma omp parallel for reduction(+ : tr_r, tr_rd, tr_i, q_r, q_rd) schedule(static) if (m >= 1000)
+  for (Eigen::Index j = 0; j < m; ++j) {
+    tr_i += s(j, j);
+    tr_r += s(j, j);  // r(j, j) = 1, dist = 0
+    q_r += alpha(j) * alpha(j);
+    for (Eigen::Index i = j + 1; i < m; ++i) {
+      const double rij = r(i, j), rdij = rij * d(i, j);
+      tr_r += 2.0 * s(i, j) * rij;
+      tr_rd += 2.0 * s(i, j) * rdij;
+      const double aa = 2.0 * alpha(i) * alpha(j);
+      q_r += aa * rij;
+      q_rd += aa * rdij;
+    }
+  }
+  return {tr_r, tr_rd, tr_i, q_r, q_rd};
 }
+}  // namespace
 
 Likelihood::Likelihood(PointsRef X, VectorRef y, const Base& base,
                        std::shared_ptr<const TrendCovariates> covariates)
@@ -121,26 +148,11 @@ double Likelihood::evaluate(double zeta2, double beta, double omega2,
   if (grad_cov) {
     // d ll / d theta_k = (alpha^T U_k alpha - tr(U^{-1} U_k)) / 2, U_k = dU / d theta_k.
     lapack::inverse_from_cholesky_lower(l);  // lower triangle of U^{-1}
-    double tr_r = 0, tr_rd = 0, tr_i = 0, q_r = 0, q_rd = 0;
-    // Parallel only when the M^2/2 loop outweighs the cost of starting threads.
-#pragma omp parallel for reduction(+ : tr_r, tr_rd, tr_i, q_r, q_rd) schedule(static) if (m >= 1000)
-    for (Eigen::Index j = 0; j < m; ++j) {
-      tr_i += l(j, j);
-      tr_r += l(j, j);  // r(j, j) = 1, dist = 0
-      q_r += alpha(j) * alpha(j);
-      for (Eigen::Index i = j + 1; i < m; ++i) {
-        const double rij = r(i, j), rdij = rij * dist_(i, j);
-        tr_r += 2.0 * l(i, j) * rij;
-        tr_rd += 2.0 * l(i, j) * rdij;
-        const double aa = 2.0 * alpha(i) * alpha(j);
-        q_r += aa * rij;
-        q_rd += aa * rdij;
-      }
-    }
+    const Traces tr = gradient_traces(l, r, dist_, alpha);
     // natural parameters: dU/dzeta2 = R, dU/dbeta = zeta2 R o D / beta^2, dU/domega2 = I
-    (*grad_cov)(0) = 0.5 * (q_r - tr_r);
-    (*grad_cov)(1) = 0.5 * zeta2 / (beta * beta) * (q_rd - tr_rd);
-    (*grad_cov)(2) = 0.5 * (alpha.squaredNorm() - tr_i);
+    (*grad_cov)(0) = 0.5 * (tr.q_r - tr.tr_r);
+    (*grad_cov)(1) = 0.5 * zeta2 / (beta * beta) * (tr.q_rd - tr.tr_rd);
+    (*grad_cov)(2) = 0.5 * (alpha.squaredNorm() - tr.tr_i);
   }
   return ll;
 }
@@ -158,6 +170,77 @@ double Likelihood::profiled(const Eigen::Vector3d& theta, Eigen::Vector3d* grad,
   }
   if (grad) *grad = grad->cwiseProduct(p);  // d/d ln x = x d/dx
   return ll;
+}
+
+template <int P>
+ConcentratedPoint Likelihood::concentrate(const Eigen::Vector2d& eta, int order) const {
+  using TrendVector = Eigen::Matrix<double, P, 1>;
+  ConcentratedPoint out;
+  out.gradient.setConstant(std::numeric_limits<double>::quiet_NaN());
+  out.hessian.setConstant(std::numeric_limits<double>::quiet_NaN());
+  const Eigen::Index m = size();
+  const int t = trend_size();
+  const lapack::ScopedThreads threads(m < lapack::kSerialSize);
+  const double b = std::exp(eta(0)), ratio = std::exp(eta(1));
+  const Matrix r = (-dist_.array() / b).exp().matrix();  // correlation R
+  Matrix l = r;                                          // C = R + r I = U / zeta2
+  l.diagonal().array() += ratio;
+  if (lapack::cholesky_lower(l) != 0) return out;
+  const auto tri = l.triangularView<Eigen::Lower>();
+  const Matrix a = tri.solve(gamma_);  // whitened trend regressors
+  const Vector bw = tri.solve(y_);
+  const TrendVector th = (a.transpose() * a).ldlt().solve(a.transpose() * bw);  // GLS
+  const Vector e = bw - a * th;
+  const double z = e.squaredNorm() / static_cast<double>(m);  // the maximising zeta2
+  if (!(z > 0.0) || !std::isfinite(z)) return out;
+  const double md = static_cast<double>(m);
+  out.log_likelihood =
+      -0.5 * (md * (kLog2Pi + 1.0 + std::log(z)) + 2.0 * l.diagonal().array().log().sum());
+  out.zeta2 = z;
+  out.trend = th;
+  if (order <= 0) return out;
+  const double w = ratio * z;
+  if (order == 1) {
+    // The 3-parameter gradient at (z, b, w) in (ln beta, ln omega2): with U = z C,
+    // U^{-1} = C^{-1} / z and U^{-1} e = alpha / z for alpha = C^{-1} e.
+    const Vector alpha = l.triangularView<Eigen::Lower>().transpose().solve(e);
+    lapack::inverse_from_cholesky_lower(l);  // lower triangle of C^{-1}
+    const Traces tr = gradient_traces(l, r, dist_, alpha);
+    out.gradient(0) = 0.5 / b * (tr.q_rd / z - tr.tr_rd);
+    out.gradient(1) = 0.5 * ratio * (alpha.squaredNorm() / z - tr.tr_i);
+    return out;
+  }
+  l *= std::sqrt(z);  // the Cholesky factor of U
+  out.information.resize(t + 3, t + 3);
+  Eigen::Vector3d g;  // natural gradient in (zeta2, beta, omega2)
+  information_from<P>(r, l, th, z, b, w, out.information, &g);
+  out.gradient << b * g(1), w * g(2);
+  // Hessian of ll in q = (trend, zeta2, eta): beta = e^eta0, omega2 = zeta2 e^eta1.
+  const int n = t + 3, iz = t, ib = t + 1, iw = t + 2;
+  Matrix jac = Matrix::Identity(n, n);  // d p / d q, p = (trend, zeta2, beta, omega2)
+  jac(ib, ib) = b;
+  jac(iw, iz) = ratio;
+  jac(iw, iw) = w;
+  Matrix hq = -(jac.transpose() * out.information * jac);
+  hq(ib, ib) += g(1) * b;  // the second derivatives of the map, times the gradient
+  hq(iw, iw) += g(2) * w;
+  hq(iz, iw) += g(2) * ratio;
+  hq(iw, iz) += g(2) * ratio;
+  // Profile over phi = (trend, zeta2), where d ll / d phi = 0: H_ee - H_ep H_pp^{-1} H_pe.
+  const Matrix hpp = hq.topLeftCorner(t + 1, t + 1);
+  const Matrix hpe = hq.topRightCorner(t + 1, 2);
+  out.hessian = hq.bottomRightCorner(2, 2) - hpe.transpose() * hpp.ldlt().solve(hpe);
+  return out;
+}
+
+ConcentratedPoint Likelihood::concentrated(const Eigen::Vector2d& eta, int order) const {
+  if (order < 0 || order > 2) {
+    std::ostringstream s;
+    s << "concentrated: order must be 0, 1 or 2, got " << order;
+    throw std::invalid_argument(s.str());
+  }
+  if (trend_size() == 2) return concentrate<2>(eta, order);
+  return concentrate<Eigen::Dynamic>(eta, order);
 }
 
 double Likelihood::full(const ChannelParams& p, Vector5* grad) const {
@@ -213,10 +296,7 @@ Matrix Likelihood::observed_information(const ChannelParams& p) const {
 template <int P>
 void Likelihood::information(const ChannelParams& p, Eigen::Ref<Matrix> out) const {
   using TrendVector = Eigen::Matrix<double, P, 1>;
-  constexpr int kAll = P == Eigen::Dynamic ? Eigen::Dynamic : P + 3;
-  using Hessian = Eigen::Matrix<double, kAll, kAll>;
   const Eigen::Index m = size();
-  const int t = trend_size();
   const lapack::ScopedThreads threads(m < lapack::kSerialSize);
   const double z = p.zeta2, b = p.beta, w = p.omega2;
   const Matrix r = (-dist_.array() / b).exp().matrix();  // correlation R
@@ -232,6 +312,18 @@ void Likelihood::information(const ChannelParams& p, Eigen::Ref<Matrix> out) con
   } else {
     th = trend_coefficients(p);
   }
+  information_from<P>(r, s, th, z, b, w, out, nullptr);
+}
+
+template <int P>
+void Likelihood::information_from(const Matrix& r, Matrix& s,
+                                  const Eigen::Matrix<double, P, 1>& th, double z, double b,
+                                  double w, Eigen::Ref<Matrix> out,
+                                  Eigen::Vector3d* grad_cov) const {
+  constexpr int kAll = P == Eigen::Dynamic ? Eigen::Dynamic : P + 3;
+  using Hessian = Eigen::Matrix<double, kAll, kAll>;
+  const Eigen::Index m = size();
+  const int t = trend_size();
   const Vector res = y_ - gamma_ * th;
   const Vector alpha = s.triangularView<Eigen::Lower>().transpose().solve(
       Vector(s.triangularView<Eigen::Lower>().solve(res)));  // U^{-1} r
@@ -280,6 +372,12 @@ void Likelihood::information(const ChannelParams& p, Eigen::Ref<Matrix> out) con
     h.bottomRightCorner(3, 3) = u2 - q + 0.5 * tsym;
   }
   out = -h;
+  if (grad_cov) {  // as in evaluate: (alpha^T U_k alpha - tr(U^{-1} U_k)) / 2
+    const double tr_sr = (static_cast<double>(m) - w * tr_s) / z;  // tr(U^{-1} R)
+    (*grad_cov)(0) = 0.5 * (alpha.dot(v.col(0)) - tr_sr);
+    (*grad_cov)(1) = 0.5 * z / (b * b) * (a_rd - c_rd);
+    (*grad_cov)(2) = 0.5 * (alpha.squaredNorm() - tr_s);
+  }
 }
 
 }  // namespace commfield

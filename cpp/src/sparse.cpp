@@ -338,7 +338,7 @@ SparseFitResult fit_mle_sparse(PointsRef X, VectorRef y, const Base& base,
   const detail::LogLikelihood f = [&lik](const Eigen::Vector3d& th, Eigen::Vector3d*) {
     return lik.profiled(th);
   };
-  const detail::BoxMaximum r = detail::maximise(f, nlopt::LN_BOBYQA, start, llo, lhi, settings);
+  const detail::BoxMaximum r = detail::maximise<3>(f, nlopt::LN_BOBYQA, start, llo, lhi, settings);
   if (!(r.ll > -1e300))
     throw std::domain_error(
         "tapered maximum likelihood failed: the covariance was never positive definite; "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.optimize
 import scipy.stats
 
 import commfield as cf
@@ -153,3 +154,75 @@ def test_bad_likelihood_input(X, y, match, ref):
 def test_bad_params_for_full(lik):
     with pytest.raises(ValueError, match="zeta2"):
         lik.full(_core.ChannelParams(60.0, 2.0, 0.0, 50.0, 0.0))
+
+
+# --- zeta2 profiled out: the concentrated likelihood in eta = ln(beta, omega2 / zeta2) ---
+
+
+def _eta_cases():
+    return [np.log([50.0, 0.1]), np.log([10.0, 0.4]), np.log([3.0, 0.02])]
+
+
+@pytest.mark.parametrize("eta", _eta_cases())
+def test_concentrated_zeta2_is_the_numeric_maximum_over_zeta2(lik, eta):
+    """The closed-form zeta2 maximises `profiled` along omega2 = r zeta2 (bounded search)."""
+    c = lik.concentrated(eta, 0)
+    z = c["zeta2"]
+
+    def profiled_at(lz: float) -> float:
+        return float(lik.profiled(np.array([lz, eta[0], eta[1] + lz]))[0])
+
+    res = scipy.optimize.minimize_scalar(
+        lambda lz: -profiled_at(lz),
+        bounds=(np.log(z) - 3.0, np.log(z) + 3.0),
+        method="bounded",
+        options={"xatol": 1e-10},
+    )
+    assert np.exp(res.x) == pytest.approx(z, rel=1e-6)
+    assert c["log_likelihood"] == pytest.approx(-res.fun, rel=1e-12, abs=1e-9)
+    assert c["log_likelihood"] >= -res.fun - 1e-9
+    # ... and equals the 3-parameter profile at that zeta2, with the same GLS trend.
+    ll3, g3, t3 = lik.profiled(np.array([np.log(z), eta[0], eta[1] + np.log(z)]))
+    assert c["log_likelihood"] == pytest.approx(ll3, rel=1e-12)
+    np.testing.assert_allclose(c["trend"], t3, rtol=1e-10)
+    # There d/d ln zeta2 at fixed r vanishes, and the eta-gradient is the 3-D one's tail.
+    assert abs(g3[0] + g3[2]) <= 1e-8 * max(1.0, np.abs(g3).max())
+    np.testing.assert_allclose(lik.concentrated(eta, 1)["gradient"], g3[1:], rtol=1e-8, atol=1e-8)
+
+
+@pytest.mark.parametrize("eta", _eta_cases())
+def test_concentrated_gradient_and_hessian_match_finite_differences(lik, eta):
+    h = 1e-5
+    c1, c2 = lik.concentrated(eta, 1), lik.concentrated(eta, 2)
+    np.testing.assert_allclose(c2["gradient"], c1["gradient"], rtol=1e-9, atol=1e-9)
+    assert c2["log_likelihood"] == pytest.approx(c1["log_likelihood"], rel=1e-13)
+    fd_g, fd_h = np.empty(2), np.empty((2, 2))
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = h
+        up, dn = lik.concentrated(eta + e, 1), lik.concentrated(eta - e, 1)
+        fd_g[k] = (up["log_likelihood"] - dn["log_likelihood"]) / (2 * h)
+        fd_h[:, k] = (up["gradient"] - dn["gradient"]) / (2 * h)
+    scale = max(np.abs(c2["hessian"]).max(), 1.0)
+    np.testing.assert_allclose(c1["gradient"], fd_g, rtol=1e-5, atol=1e-6 * scale)
+    np.testing.assert_allclose(c2["hessian"], fd_h, rtol=1e-5, atol=1e-6 * scale)
+    assert np.allclose(c2["hessian"], c2["hessian"].T, rtol=1e-12, atol=1e-12 * scale)
+
+
+def test_concentrated_information_is_observed_information_there(lik):
+    eta = np.log([10.0, 0.4])
+    c = lik.concentrated(eta, 2)
+    z = c["zeta2"]
+    t = c["trend"]
+    p = _core.ChannelParams(t[0], t[1], z, float(np.exp(eta[0])), float(z * np.exp(eta[1])))
+    np.testing.assert_allclose(
+        c["information"], lik.observed_information(p), rtol=1e-10, atol=1e-10
+    )
+    assert c["information"].shape == (5, 5)
+    assert lik.concentrated(eta, 0)["information"].size == 0
+    assert np.isnan(lik.concentrated(eta, 0)["gradient"]).all()
+
+
+def test_concentrated_rejects_a_bad_order(lik):
+    with pytest.raises(ValueError, match="order must be 0, 1 or 2, got 3"):
+        lik.concentrated(np.zeros(2), 3)

@@ -182,6 +182,39 @@ def test_mle_reaches_scipy_lbfgsb_on_the_same_profiled_model():
         assert abs(got - want) < 5 * se[k], (k, got, want, se[k])
 
 
+def test_concentrated_likelihood_with_covariates_against_numpy_and_differences():
+    """zeta2 profiled out with the covariates' GLS trend: value, zeta2, gradient, Hessian."""
+    lik = _core.Likelihood(X, Y, _core.Base(*BASE, BASE_HEIGHT), core_covariates())
+    G = design(X)
+    eta = np.log([7.0, 0.08])
+    c = lik.concentrated(eta, 2)
+    z = c["zeta2"]
+    beta, w2 = float(np.exp(eta[0])), float(z * np.exp(eta[1]))
+    theta, want = gls(X, Y, G, z, beta, w2)
+    assert c["log_likelihood"] == pytest.approx(want, rel=1e-10)
+    np.testing.assert_allclose(c["trend"], theta, rtol=1e-8, atol=1e-8)
+    # zeta2 is the maximum along omega2 = r zeta2: the NumPy value falls either side.
+    for f in (0.99, 1.01):
+        assert gls(X, Y, G, f * z, beta, f * w2)[1] < want
+    h = 1e-5
+    fd = np.empty((2, 2))
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = h
+        fd[:, k] = (
+            lik.concentrated(eta + e, 1)["gradient"] - lik.concentrated(eta - e, 1)["gradient"]
+        ) / (2 * h)
+    np.testing.assert_allclose(c["hessian"], fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+    p = cf.ChannelParams(theta[0], theta[1], z, beta, w2, trend=tuple(theta[2:]))
+    np.testing.assert_allclose(
+        c["information"], lik.observed_information(p.to_core()), rtol=1e-9, atol=1e-9
+    )
+    # These samples' optimum has omega2 at its lower bound, outside the concentrated
+    # search: the fit falls back to the box search and reports the bound.
+    rep = model(n_starts=2).fit(X, Y).report_
+    assert "Newton polish" not in rep.message and "omega2" in rep.bounds_binding
+
+
 def test_wls_with_covariates_is_the_ols_trend():
     m = model(method="wls").fit(X, Y)
     G = design(X)
