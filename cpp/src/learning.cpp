@@ -11,6 +11,8 @@
 #include <nlopt.hpp>
 #include <sstream>
 #include <stdexcept>
+#include <functional>
+#include <optional>
 #include <utility>
 
 #include <Eigen/Dense>
@@ -89,16 +91,19 @@ struct NewtonResult {
   int evaluations = 0;
 };
 
+// Whether eta with its profiled zeta2 lies strictly inside the box of ln(zeta2, beta, omega2).
+using InBox = std::function<bool(const Eigen::Vector2d& eta, double zeta2)>;
+
 // Newton's method with the exact Hessian on the concentrated log-likelihood, inside the box
 // [lo, hi] in eta, from `start`. Each step is -H^{-1} g with H's eigenvalues made negative
-// (an ascent direction where the surface is not concave), at most 2 in ln units, halved
+// (an ascent direction where the surface is not concave), at most 2 in ln units, cut by 4
 // until the log-likelihood does not fall; components pushing out through an active bound
-// are dropped. Converged when the step's first-order gain g^T d (twice the quadratic
+// are dropped; it stops (not converged) at a point outside `inside`. Converged when the step's first-order gain g^T d (twice the quadratic
 // model's) is below 1e-8: the log-likelihood is then within about 5e-9 of the maximum
 // (the convergence is quadratic, the step would gain about g^T d / 2).
 NewtonResult newton_concentrated(const Likelihood& lik, const Eigen::Vector2d& start,
                                  const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
-                                 int max_evaluations) {
+                                 int max_evaluations, const InBox& inside) {
   NewtonResult r;
   r.eta = start.cwiseMax(lo).cwiseMin(hi);
   r.point = lik.concentrated(r.eta, 2);
@@ -107,6 +112,7 @@ NewtonResult newton_concentrated(const Likelihood& lik, const Eigen::Vector2d& s
     const ConcentratedPoint& p = r.point;
     if (!std::isfinite(p.log_likelihood) || !p.gradient.allFinite() || !p.hessian.allFinite())
       return r;
+    if (!inside(r.eta, p.zeta2)) return r;  // heading for a bound of zeta2 or omega2
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(p.hessian);
     Eigen::Vector2d ev = es.eigenvalues();
     const double floor = 1e-10 * std::max(1.0, ev.cwiseAbs().maxCoeff());
@@ -195,13 +201,17 @@ struct Optimum {
   Vector trend;
   Matrix information;     // of `full` at the optimum; empty: not computed yet
   bool failed = true;
+  /// When the fast path failed at a point it found (an optimum at a bound): the box
+  /// search starts there alone.
+  std::optional<Eigen::Vector3d> box_start;
 };
 
 // Fast path: zeta2 profiled out in closed form (Likelihood::concentrated), short L-BFGS
 // runs in eta = (ln beta, ln r) from every start on `explore`, in parallel, then Newton's
 // method with the exact Hessian on all the data from the best. Its optimum is the 3-D
 // one when zeta2 and omega2 end strictly inside their bounds; otherwise (or when Newton
-// does not converge) `failed` is set and the box search below takes over.
+// does not converge) `failed` is set and the box search below takes over, from
+// `box_start` when set (the starts' best basin is known then).
 Optimum fit_concentrated(const Likelihood& lik, const Likelihood& explore,
                          const std::vector<Eigen::Vector3d>& starts, const Eigen::Vector3d& llo,
                          const Eigen::Vector3d& lhi, const MleOptions& opt, int& evaluations) {
@@ -230,16 +240,38 @@ Optimum fit_concentrated(const Likelihood& lik, const Likelihood& explore,
     if (!runs[k].failed && (best < 0 || runs[k].ll > runs[best].ll)) best = k;
   }
   if (best < 0) return out;
-  const NewtonResult nr =
-      newton_concentrated(lik, runs[best].theta, elo, ehi, opt.max_evaluations);
-  evaluations += nr.evaluations;
-  if (!nr.converged) return out;
-  const ConcentratedPoint& c = nr.point;
-  out.theta << std::log(c.zeta2), nr.eta(0), nr.eta(1) + std::log(c.zeta2);
-  for (int k = 0; k < 3; ++k) {
-    const double tol = 1e-6 * std::max(1.0, std::abs(llo(k)));
-    if (!(out.theta(k) > llo(k) + tol && out.theta(k) < lhi(k) - tol)) return out;
+  const auto theta_of = [](const Eigen::Vector2d& eta, double zeta2) {
+    const double lz = std::log(zeta2);
+    return Eigen::Vector3d(lz, eta(0), eta(1) + lz);
+  };
+  const InBox inside = [&](const Eigen::Vector2d& eta, double zeta2) {
+    if (!(zeta2 > 0.0) || !std::isfinite(zeta2)) return false;
+    const Eigen::Vector3d th = theta_of(eta, zeta2);
+    for (int k = 0; k < 3; ++k) {
+      const double tol = 1e-6 * std::max(1.0, std::abs(llo(k)));
+      if (!(th(k) > llo(k) + tol && th(k) < lhi(k) - tol)) return false;
+    }
+    return true;
+  };
+  // The basin is chosen: when its point is outside the box already, only the box search's
+  // polish remains, from there.
+  const Eigen::Vector2d eta0 = runs[best].theta;
+  const double z0 = explore.concentrated(eta0, 0).zeta2;
+  ++evaluations;
+  if (!inside(eta0, z0)) {
+    if (z0 > 0.0 && std::isfinite(z0)) out.box_start = theta_of(eta0, z0);
+    return out;
   }
+  const NewtonResult nr =
+      newton_concentrated(lik, eta0, elo, ehi, opt.max_evaluations, inside);
+  evaluations += nr.evaluations;
+  const ConcentratedPoint& c = nr.point;
+  if (!nr.converged || !inside(nr.eta, c.zeta2)) {
+    if (c.zeta2 > 0.0 && std::isfinite(c.zeta2) && std::isfinite(c.log_likelihood))
+      out.box_start = theta_of(nr.eta, c.zeta2);
+    return out;
+  }
+  out.theta = theta_of(nr.eta, c.zeta2);
   out.ll = c.log_likelihood;
   // d/d ln zeta2 at fixed omega2 is -d/d ln omega2 where d/d ln zeta2 at fixed r vanishes.
   out.grad << -c.gradient(1), c.gradient(0), c.gradient(1);
@@ -366,9 +398,12 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   std::string optimizer = "LD_LBFGS";
   Optimum best = fit_concentrated(lik, explore, starts, llo, lhi, opt, evaluations);
   const bool fast = !best.failed;
-  if (!fast)
-    best = fit_box(lik, explore, sub != nullptr, starts, llo, lhi, opt, evaluations, optimizer,
+  if (!fast) {
+    const std::vector<Eigen::Vector3d> from =
+        best.box_start ? std::vector<Eigen::Vector3d>{*best.box_start} : starts;
+    best = fit_box(lik, explore, sub != nullptr, from, llo, lhi, opt, evaluations, optimizer,
                    message);
+  }
   if (best.failed)
     throw std::domain_error("maximum likelihood failed from every start: the covariance was "
                             "never positive definite; check for duplicate positions");

@@ -234,6 +234,10 @@ class Likelihood:
     """
     def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], base: Base, covariates: TrendCovariates | None = None) -> None:
         ...
+    def concentrated(self, eta: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"], order: typing.SupportsInt | typing.SupportsIndex = 2) -> dict:
+        """
+        zeta2 and the trend profiled out at eta = log(beta, omega2 / zeta2): dict of log_likelihood, zeta2, trend, gradient and hessian in eta (order >= 1, 2), information of full at the profiled point (order 2)
+        """
     def full(self, params: ChannelParams) -> tuple[float, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
         """
         (loglik, grad in K_PL, n_PL, c..., zeta2, beta, omega2)

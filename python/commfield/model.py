@@ -146,8 +146,10 @@ class ChannelModel:
     base_height : float
         Antenna height (m).
     method : {"mle", "wls"}
-        ``"mle"``: joint Gaussian maximum likelihood (trend by GLS, NLopt L-BFGS over
-        log-parameters with the analytic gradient, several starts, BOBYQA fallback).
+        ``"mle"``: joint Gaussian maximum likelihood (trend by GLS and zeta2 in closed
+        form, NLopt L-BFGS over log(beta, omega2 / zeta2) with the analytic gradient from
+        several starts, a Newton polish with the exact Hessian; the box search over
+        log(zeta2, beta, omega2) when zeta2 or omega2 binds; BOBYQA fallback).
         ``"wls"``: the authors' estimator (OLS path loss, weighted least squares of the
         binned residual correlation).
     n_starts : int

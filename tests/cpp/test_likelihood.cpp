@@ -219,6 +219,38 @@ TEST_P(LikelihoodCase, ProfiledGradientMatchesFiniteDifferences) {
   EXPECT_MATRIX_RELNEAR(g, fd_ref, 1e-7);
 }
 
+// zeta2 profiled out: the closed form is the maximum of `profiled` along omega2 = r zeta2,
+// and the Hessian matches central differences of the analytic gradient.
+TEST_P(LikelihoodCase, ConcentratedIsTheProfileOverZeta2WithItsHessian) {
+  const Case& c = GetParam();
+  const Likelihood lik(c.X, c.y, kBase);
+  const Eigen::Vector2d eta(std::log(c.at.beta), std::log(c.at.omega2 / c.at.zeta2));
+  const commfield::ConcentratedPoint p = lik.concentrated(eta, 2);
+  ASSERT_TRUE(std::isfinite(p.log_likelihood));
+  const auto along = [&](double lz) {
+    return lik.profiled(Eigen::Vector3d(lz, eta(0), eta(1) + lz));
+  };
+  const double lz = std::log(p.zeta2);
+  EXPECT_NEAR(p.log_likelihood, along(lz), 1e-10 * std::abs(p.log_likelihood));
+  for (const double d : {-1e-2, 1e-2, -0.5, 0.5}) EXPECT_LT(along(lz + d), p.log_likelihood);
+  Eigen::Vector2d fd;
+  Eigen::Matrix2d fh;
+  for (int k = 0; k < 2; ++k) {
+    const auto at = [&](double t) {
+      Eigen::Vector2d x = eta;
+      x(k) += t;
+      return x;
+    };
+    fd(k) = richardson([&](double t) { return lik.concentrated(at(t), 0).log_likelihood; }, 1e-3);
+    for (int j = 0; j < 2; ++j)
+      fh(j, k) = richardson([&](double t) { return lik.concentrated(at(t), 1).gradient(j); }, 1e-3);
+  }
+  EXPECT_MATRIX_RELNEAR(p.gradient, fd, fd_tolerance(c));
+  EXPECT_MATRIX_RELNEAR(p.hessian, fh, fd_tolerance(c));
+  EXPECT_MATRIX_RELNEAR(lik.concentrated(eta, 1).gradient, p.gradient, 1e-9);
+  EXPECT_THROW(lik.concentrated(eta, 3), std::invalid_argument);
+}
+
 TEST_P(LikelihoodCase, ProfiledEqualsFullAtTheGlsTrend) {
   const Case& c = GetParam();
   const Likelihood lik(c.X, c.y, kBase);

@@ -38,8 +38,11 @@ struct CovarianceBounds {
 
 struct MleOptions {
   /// Starting points (the WLS estimate is one of them). Each gets a short L-BFGS run (30
-  /// evaluations, on a strided subsample of 400 when M > 400), in parallel over the cores;
-  /// the best is polished on all the data. How often 4 starts beat 1 by > 1e-6 in
+  /// evaluations, on a strided subsample of 400 when M > 400) on the likelihood with zeta2
+  /// profiled out (Likelihood::concentrated), in parallel over the cores; the best is
+  /// polished on all the data by Newton's method with the exact Hessian. When zeta2 or
+  /// omega2 would end at a bound (or Newton fails), the same starts run again in the box of
+  /// ln(zeta2, beta, omega2), L-BFGS then BOBYQA as a fallback. How often 4 starts beat 1 by > 1e-6 in
   /// log-likelihood (bench/bench_multistart.py; 100 m workspace, zeta2 = 20, omega2 = 0.5):
   ///   paper channel beta = 50 m: M = 200 0 of 20 seeds, M = 2000 0 of 4;
   ///   beta = 2 m: M = 200 1 of 20 (by 0.81), M = 2000 1 of 4 (by 0.14);
