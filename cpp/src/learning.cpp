@@ -12,7 +12,6 @@
 #include <sstream>
 #include <stdexcept>
 #include <functional>
-#include <optional>
 #include <utility>
 
 #include <Eigen/Dense>
@@ -201,17 +200,13 @@ struct Optimum {
   Vector trend;
   Matrix information;     // of `full` at the optimum; empty: not computed yet
   bool failed = true;
-  /// When the fast path failed at a point it found (an optimum at a bound): the box
-  /// search starts there alone.
-  std::optional<Eigen::Vector3d> box_start;
 };
 
 // Fast path: zeta2 profiled out in closed form (Likelihood::concentrated), short L-BFGS
 // runs in eta = (ln beta, ln r) from every start on `explore`, in parallel, then Newton's
 // method with the exact Hessian on all the data from the best. Its optimum is the 3-D
 // one when zeta2 and omega2 end strictly inside their bounds; otherwise (or when Newton
-// does not converge) `failed` is set and the box search below takes over, from
-// `box_start` when set (the starts' best basin is known then).
+// does not converge) `failed` is set and the box search below takes over.
 Optimum fit_concentrated(const Likelihood& lik, const Likelihood& explore,
                          const std::vector<Eigen::Vector3d>& starts, const Eigen::Vector3d& llo,
                          const Eigen::Vector3d& lhi, const MleOptions& opt, int& evaluations) {
@@ -253,24 +248,15 @@ Optimum fit_concentrated(const Likelihood& lik, const Likelihood& explore,
     }
     return true;
   };
-  // The basin is chosen: when its point is outside the box already, only the box search's
-  // polish remains, from there.
+  // The best basin's point is outside the box already: the optimum is at a bound.
   const Eigen::Vector2d eta0 = runs[best].theta;
-  const double z0 = explore.concentrated(eta0, 0).zeta2;
   ++evaluations;
-  if (!inside(eta0, z0)) {
-    if (z0 > 0.0 && std::isfinite(z0)) out.box_start = theta_of(eta0, z0);
-    return out;
-  }
+  if (!inside(eta0, explore.concentrated(eta0, 0).zeta2)) return out;
   const NewtonResult nr =
       newton_concentrated(lik, eta0, elo, ehi, opt.max_evaluations, inside);
   evaluations += nr.evaluations;
   const ConcentratedPoint& c = nr.point;
-  if (!nr.converged || !inside(nr.eta, c.zeta2)) {
-    if (c.zeta2 > 0.0 && std::isfinite(c.zeta2) && std::isfinite(c.log_likelihood))
-      out.box_start = theta_of(nr.eta, c.zeta2);
-    return out;
-  }
+  if (!nr.converged || !inside(nr.eta, c.zeta2)) return out;
   out.theta = theta_of(nr.eta, c.zeta2);
   out.ll = c.log_likelihood;
   // d/d ln zeta2 at fixed omega2 is -d/d ln omega2 where d/d ln zeta2 at fixed r vanishes.
@@ -398,12 +384,11 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   std::string optimizer = "LD_LBFGS";
   Optimum best = fit_concentrated(lik, explore, starts, llo, lhi, opt, evaluations);
   const bool fast = !best.failed;
-  if (!fast) {
-    const std::vector<Eigen::Vector3d> from =
-        best.box_start ? std::vector<Eigen::Vector3d>{*best.box_start} : starts;
-    best = fit_box(lik, explore, sub != nullptr, from, llo, lhi, opt, evaluations, optimizer,
+  // Optima at a bound: the box search from every start, as before the fast path (its
+  // results, which the online learning's missions depend on, stay as they were).
+  if (!fast)
+    best = fit_box(lik, explore, sub != nullptr, starts, llo, lhi, opt, evaluations, optimizer,
                    message);
-  }
   if (best.failed)
     throw std::domain_error("maximum likelihood failed from every start: the covariance was "
                             "never positive definite; check for duplicate positions");

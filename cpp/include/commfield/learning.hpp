@@ -41,7 +41,8 @@ struct MleOptions {
   /// evaluations, on a strided subsample of 400 when M > 400) on the likelihood with zeta2
   /// profiled out (Likelihood::concentrated), in parallel over the cores; the best is
   /// polished on all the data by Newton's method with the exact Hessian. When zeta2 or
-  /// omega2 would end at a bound (or Newton fails), the same starts run again in the box of
+  /// omega2 would end at a bound (found early: the best start's point, or a Newton
+  /// iterate, outside their box) or Newton fails, the same starts run again in the box of
   /// ln(zeta2, beta, omega2), L-BFGS then BOBYQA as a fallback. How often 4 starts beat 1 by > 1e-6 in
   /// log-likelihood (bench/bench_multistart.py; 100 m workspace, zeta2 = 20, omega2 = 0.5):
   ///   paper channel beta = 50 m: M = 200 0 of 20 seeds, M = 2000 0 of 4;
