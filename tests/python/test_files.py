@@ -153,12 +153,18 @@ def test_load_run_refuses_temporaries_and_partial_files(tmp_path: Path) -> None:
         load_run(cut)
 
 
-def test_a_run_from_before_the_format_version_loads() -> None:
-    """The regression record was written before run files had a format version."""
-    with xr.open_dataset(REGRESSION_RUN, engine="h5netcdf") as raw:
+def test_a_run_from_before_the_format_version_loads(tmp_path: Path) -> None:
+    """A run file written before run files had a format version (the regression record with
+    that attribute taken out, as the files of then were) still loads."""
+    old = tmp_path / "old_run.nc"
+    with xr.open_dataset(REGRESSION_RUN, engine="h5netcdf", decode_cf=False) as raw:
+        ds = raw.load()
+    ds.attrs.pop("commfield_format_version", None)
+    ds.to_netcdf(old, engine="h5netcdf")
+    with xr.open_dataset(old, engine="h5netcdf") as raw:
         assert "commfield_format_version" not in raw.attrs
         P = raw["P"].values
-    r = load_run(REGRESSION_RUN)
+    r = load_run(old)
     assert np.array_equal(r.dataset["P"].values, P)
     assert r.dataset["connected"].dtype == bool
 
