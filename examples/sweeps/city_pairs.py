@@ -43,12 +43,17 @@ def _pi_at(df: Any, t: float) -> Any:
     )
 
 
+def _by_seed(x: Any, y: Any) -> tuple[Any, Any]:
+    """Rows x and y indexed by seed, on the seeds both have, in seed order."""
+    x, y = x.set_index("seed"), y.set_index("seed")
+    common = x.index.intersection(y.index).sort_values()
+    return x.loc[common], y.loc[common]
+
+
 def _pair(df: Any, a: str, b: str, aware: bool) -> tuple[Any, Any]:
     """The rows of strategies a and b with learning.obstacle_aware = aware, by seed."""
     sel = df[df[AXIS] == aware]
-    x = sel[sel["strategy"] == a].set_index("seed").sort_index()
-    y = sel[sel["strategy"] == b].set_index("seed").sort_index()
-    return x.loc[x.index.intersection(y.index)], y.loc[x.index.intersection(y.index)]
+    return _by_seed(sel[sel["strategy"] == a], sel[sel["strategy"] == b])
 
 
 def _row(label: str, d: Any, better: Any) -> str:
@@ -63,13 +68,10 @@ def _row(label: str, d: Any, better: Any) -> str:
 def _rho_rows(df: Any, rho_out: str) -> list[str]:
     """Aware at each rho of the sweep of city-rho.toml against oblivious, paired by seed."""
     rd = load_results(rho_out).to_pandas()
-    sel = df[(df[AXIS] == True) & (df["strategy"] == "oblivious")]  # noqa: E712
-    o_all = sel.set_index("seed")
+    o_all = df[(df[AXIS] == True) & (df["strategy"] == "oblivious")]  # noqa: E712
     rows: list[str] = []
     for rho in sorted(rd["controller.rho"].unique()):
-        a = rd[(rd["strategy"] == "aware") & (rd["controller.rho"] == rho)].set_index("seed")
-        common = a.index.intersection(o_all.index).sort_values()
-        a, o = a.loc[common], o_all.loc[common]
+        a, o = _by_seed(rd[(rd["strategy"] == "aware") & (rd["controller.rho"] == rho)], o_all)
         va, vo = a["mean_P_free_T"].to_numpy(), o["mean_P_free_T"].to_numpy()
         ca, co = a["connected_share.mean"].to_numpy(), o["connected_share.mean"].to_numpy()
         who = f"aware with rho = {rho:g}"
@@ -92,7 +94,8 @@ def select(out: str) -> int:
     rho, aware's mean Pi(T)/|W_free| and time connected, and its paired comparison with
     oblivious; the last line names the rho with the lowest mean Pi(T)/|W_free|."""
     df = load_results(out).to_pandas()
-    o = df[(df["strategy"] == "oblivious")].drop_duplicates("seed").set_index("seed")
+    obl = df[(df["strategy"] == "oblivious")].drop_duplicates("seed")
+    o = obl.set_index("seed")
     lines = [
         "| rho | Pi(T)/\\|W_free\\| of aware | time connected | "
         "pairs aware better than oblivious | mean oblivious - aware ± 95 % CI | Wilcoxon p |",
@@ -100,14 +103,12 @@ def select(out: str) -> int:
     ]
     means: dict[float, float] = {}
     for rho in sorted(df["controller.rho"].unique()):
-        a = df[(df["strategy"] == "aware") & (df["controller.rho"] == rho)].set_index("seed")
-        common = a.index.intersection(o.index).sort_values()
-        va = a.loc[common, "mean_P_free_T"].to_numpy()
-        vo = o.loc[common, "mean_P_free_T"].to_numpy()
+        a, oa = _by_seed(df[(df["strategy"] == "aware") & (df["controller.rho"] == rho)], obl)
+        va, vo = a["mean_P_free_T"].to_numpy(), oa["mean_P_free_T"].to_numpy()
         means[float(rho)] = float(va.mean())
         n, mean, ci = mean_ci(vo - va)
         _, p_w = paired_tests(vo - va)
-        conn = float(a.loc[common, "connected_share.mean"].mean())
+        conn = float(a["connected_share.mean"].mean())
         lines.append(
             f"| {rho:g} | {va.mean():.4f} | {conn:.3f} | {int(np.sum(va < vo))}/{n} "
             f"| {mean:+.4f} ± {ci:.4f} | {p_w:.2g} |"
@@ -147,10 +148,10 @@ def main(out: str, rho_out: str | None = None) -> int:
     r, o = _pair(df, "oracle", "oblivious", True)
     vr, vo = r["mean_P_free_T"].to_numpy(), o["mean_P_free_T"].to_numpy()
     lines.append(_row("Pi(T)/\\|W_free\\|, oblivious - oracle", vo - vr, vr < vo))
-    on, off = _pair(df, "aware", "aware", True)[0], _pair(df, "aware", "aware", False)[0]
-    common = on.index.intersection(off.index)
-    m_on = on.loc[common, "connected_share_mode1.mean"].to_numpy()
-    m_off = off.loc[common, "connected_share_mode1.mean"].to_numpy()
+    aw = df[df["strategy"] == "aware"]
+    on, off = _by_seed(aw[aw[AXIS] == True], aw[aw[AXIS] == False])  # noqa: E712
+    m_on = on["connected_share_mode1.mean"].to_numpy()
+    m_off = off["connected_share_mode1.mean"].to_numpy()
     lines.append(
         _row("mode-1 time connected, obstacle-aware - plain learning", m_on - m_off, m_on > m_off)
     )
