@@ -70,7 +70,9 @@ if(COMMFIELD_TESTS)
   include(GoogleTest)
   file(GLOB COMMFIELD_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/test_*.cpp)
   add_executable(commfield_tests ${COMMFIELD_TEST_SOURCES})
-  target_include_directories(commfield_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp)
+  # cpp/src: the tests of private headers (lapack.hpp)
+  target_include_directories(commfield_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp
+                                                    ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src)
   target_link_libraries(commfield_tests PRIVATE commfield_core GTest::gtest_main)
   target_compile_options(commfield_tests PRIVATE ${COMMFIELD_WARNINGS})
   # Idle OpenMP threads sleep: ctest runs two test processes on two cores.

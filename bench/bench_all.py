@@ -313,10 +313,13 @@ def multistart_rows(quick: bool) -> list[Row]:
     with contextlib.redirect_stdout(buf), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         bench_multistart.main(m, seeds)
-    parts = []
+    parts, first, missed, total = [], 0, 0, 0
     for line in buf.getvalue().splitlines():
         r = json.loads(line)
-        parts.append(f"{r['channel']}: {r['better4']}/{r['seeds']} (max gain {r['max_gain']:.2g})")
+        parts.append(
+            f"{r['channel']}: {r['better4_1e3']}/{r['seeds']} (max gain {r['max_gain']:.2g})"
+        )
+        first, missed, total = first + r["first_only"], missed + r["missed"], total + r["seeds"]
     return [
         Row(
             f"MLE starts beyond the first (M = {m})",
@@ -324,7 +327,8 @@ def multistart_rows(quick: bool) -> list[Row]:
             "-",
             None,
             "-",
-            "log-likelihood gain > 1e-6 counted",
+            "log-likelihood gain > 1e-3 counted; the screen ran only the first start in "
+            f"{first}/{total} fits and lost > 1e-3 against all 4 in {missed}",
         )
     ]
 

@@ -110,6 +110,8 @@ void register_options(py::module_& m) {
 
   py::class_<MleOptions> mle(m, "MleOptions", "Options of fit_mle");
   mle.def_readwrite("n_starts", &MleOptions::n_starts, "starting points (the WLS estimate is one)")
+      .def_readwrite("screen_starts", &MleOptions::screen_starts,
+                     "run the starts beyond the first only where they pay (see fit_mle)")
       .def_readwrite("max_evaluations", &MleOptions::max_evaluations, "per local optimisation")
       .def_readwrite("xtol_rel", &MleOptions::xtol_rel)
       .def_readwrite("bounds", &MleOptions::bounds)

@@ -1,4 +1,5 @@
 #include "commfield/learning.hpp"
+#include "commfield/sparse.hpp"  // suggest_taper_range: the nearest-neighbour distance
 
 #include "box_max.hpp"
 #include "lapack.hpp"
@@ -8,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <vector>
 #include <nlopt.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -200,20 +202,39 @@ struct Optimum {
   Vector trend;
   Matrix information;     // of `full` at the optimum; empty: not computed yet
   bool failed = true;
+  int run = -1;            // the fast path: which exploring run was polished
 };
 
-// Fast path: zeta2 profiled out in closed form (Likelihood::concentrated), short L-BFGS
-// runs in eta = (ln beta, ln r) from every start on `explore`, in parallel, then Newton's
-// method with the exact Hessian on all the data from the best. Its optimum is the 3-D
-// one when zeta2 and omega2 end strictly inside their bounds; otherwise (or when Newton
-// does not converge) `failed` is set and the box search below takes over.
-Optimum fit_concentrated(const Likelihood& lik, const Likelihood& explore,
-                         const std::vector<Eigen::Vector3d>& starts, const Eigen::Vector3d& llo,
-                         const Eigen::Vector3d& lhi, const MleOptions& opt, int& evaluations) {
-  Optimum out;
-  const Eigen::Vector2d elo(llo(1), llo(2) - lhi(0)), ehi(lhi(1), lhi(2) - llo(0));
+// The box of eta = (ln beta, ln r), r = omega2 / zeta2, spanned by that of ln(zeta2, beta,
+// omega2).
+std::pair<Eigen::Vector2d, Eigen::Vector2d> eta_box(const Eigen::Vector3d& llo,
+                                                    const Eigen::Vector3d& lhi) {
+  return {Eigen::Vector2d(llo(1), llo(2) - lhi(0)), Eigen::Vector2d(lhi(1), lhi(2) - llo(0))};
+}
+
+// Where the starts beyond the first were measured to pay (bench/bench_multistart.py): an
+// optimum the nugget dominates, or one whose correlation length is below the samples'
+// spacing, can hide a better basin. Elsewhere the first start's fast-path optimum stands.
+constexpr double kSettledNuggetShare = 0.25;
+
+bool settled(const Optimum& o, double spacing) {
+  if (o.failed) return false;
+  const Eigen::Vector3d c = o.theta.array().exp();
+  return c(2) / (c(0) + c(2)) < kSettledNuggetShare && c(1) >= spacing;
+}
+
+using ConcentratedRun = detail::BoxMaximumN<2>;
+
+// Short loose L-BFGS runs in eta = (ln beta, ln r) of the likelihood with zeta2 profiled
+// out (Likelihood::concentrated), one per start, on `explore`, in parallel: each only has to
+// find its basin (Newton's method polishes the best).
+std::vector<ConcentratedRun> explore_concentrated(const Likelihood& explore,
+                                                  const std::vector<Eigen::Vector3d>& starts,
+                                                  const Eigen::Vector2d& elo,
+                                                  const Eigen::Vector2d& ehi,
+                                                  const MleOptions& opt) {
   const int ns = static_cast<int>(starts.size());
-  std::vector<detail::BoxMaximumN<2>> runs(
+  std::vector<ConcentratedRun> runs(
       ns, {Eigen::Vector2d::Zero(), -std::numeric_limits<double>::infinity(), nlopt::FAILURE,
            false, true, 0});
   std::vector<std::exception_ptr> errors(ns);
@@ -221,19 +242,32 @@ Optimum fit_concentrated(const Likelihood& lik, const Likelihood& explore,
   for (int k = 0; k < ns; ++k) {
     try {
       const Eigen::Vector2d eta(starts[k](1), starts[k](2) - starts[k](0));
-      // Loose: the run only has to find its basin; Newton's method polishes the best.
       runs[k] = local_opt_concentrated(explore, eta, elo, ehi, std::min(30, opt.max_evaluations),
                                        1e-3, 1e-6);
     } catch (...) {
       errors[k] = std::current_exception();
     }
   }
-  int best = -1;
-  for (int k = 0; k < ns; ++k) {
+  for (int k = 0; k < ns; ++k)
     if (errors[k]) std::rethrow_exception(errors[k]);
-    evaluations += runs[k].evaluations;
+  return runs;
+}
+
+// Fast path: Newton's method with the exact Hessian on all the data from the best of
+// `runs` (explore_concentrated; ties to the earlier). Its optimum is the 3-D one when zeta2
+// and omega2 end strictly inside their bounds; otherwise (or when Newton does not converge)
+// `failed` is set and the box search below takes over.
+Optimum polish_concentrated(const Likelihood& lik, const Likelihood& explore,
+                            const std::vector<ConcentratedRun>& runs,
+                            const Eigen::Vector3d& llo, const Eigen::Vector3d& lhi,
+                            const MleOptions& opt, int& evaluations) {
+  Optimum out;
+  const auto [elo, ehi] = eta_box(llo, lhi);
+  const int ns = static_cast<int>(runs.size());
+  int best = -1;
+  for (int k = 0; k < ns; ++k)
     if (!runs[k].failed && (best < 0 || runs[k].ll > runs[best].ll)) best = k;
-  }
+  out.run = best;
   if (best < 0) return out;
   const auto theta_of = [](const Eigen::Vector2d& eta, double zeta2) {
     const double lz = std::log(zeta2);
@@ -332,6 +366,10 @@ Optimum fit_box(const Likelihood& lik, const Likelihood& explore, bool subsample
 
 }  // namespace
 
+namespace {
+FitResult wls_on(const Likelihood& lik, const WlsOptions& opt, bool log_likelihood);
+}  // namespace
+
 FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& opt,
                   std::shared_ptr<const TrendCovariates> covariates) {
   if (opt.n_starts < 1) throw std::invalid_argument("n_starts must be at least 1");
@@ -349,7 +387,7 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
     starts.emplace_back(opt.start.array().log());
   if (static_cast<int>(starts.size()) < opt.n_starts) {
     try {
-      const FitResult w = fit_wls(X, y, base, WlsOptions{}, covariates);
+      const FitResult w = wls_on(lik, WlsOptions{}, false);
       starts.emplace_back(std::log(w.params.zeta2), std::log(w.params.beta),
                           std::log(std::max(w.params.omega2, 0.05 * s2)));
     } catch (const std::exception&) {
@@ -382,7 +420,29 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   int evaluations = 0;
   std::string message;
   std::string optimizer = "LD_LBFGS";
-  Optimum best = fit_concentrated(lik, explore, starts, llo, lhi, opt, evaluations);
+  // The fast path from the first start; the other starts join where they pay (`settled`).
+  // Screened, a first start that ends at a bound (or whose Newton polish fails) goes
+  // straight to the box search, which runs every start.
+  const auto [elo, ehi] = eta_box(llo, lhi);
+  std::vector<ConcentratedRun> runs = explore_concentrated(explore, {starts[0]}, elo, ehi, opt);
+  evaluations += runs[0].evaluations;
+  Optimum best = polish_concentrated(lik, explore, runs, llo, lhi, opt, evaluations);
+  int n_used = 1;
+  const bool more = opt.screen_starts
+                        ? !best.failed && !settled(best, suggest_taper_range(X, 1))
+                        : true;
+  if (starts.size() > 1 && more) {
+    const std::vector<Eigen::Vector3d> rest(starts.begin() + 1, starts.end());
+    for (ConcentratedRun& r : explore_concentrated(explore, rest, elo, ehi, opt)) {
+      evaluations += r.evaluations;
+      runs.push_back(r);
+    }
+    n_used = static_cast<int>(starts.size());
+    int top = -1;  // as polish_concentrated picks: the best run, ties to the earlier
+    for (int k = 0; k < n_used; ++k)
+      if (!runs[k].failed && (top < 0 || runs[k].ll > runs[top].ll)) top = k;
+    if (top != best.run) best = polish_concentrated(lik, explore, runs, llo, lhi, opt, evaluations);
+  }
   const bool fast = !best.failed;
   // Optima at a bound: the box search from every start, as before the fast path (its
   // results, which the online learning's missions depend on, stay as they were).
@@ -413,7 +473,8 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
     }
   }
   std::ostringstream msg;
-  msg << optimizer << " from " << opt.n_starts << " starts";
+  msg << optimizer << " from " << (fast ? n_used : opt.n_starts) << " of " << opt.n_starts
+      << " starts";
   if (sub) msg << " (explored on " << sub->size() << " of " << lik.size() << " samples)";
   if (fast) msg << ", zeta2 profiled out, Newton polish";
   msg << "; projected gradient " << pg << ";" << message;
@@ -427,11 +488,13 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   return out;
 }
 
-FitResult fit_wls(PointsRef X, VectorRef y, const Base& base, const WlsOptions& opt,
-                  std::shared_ptr<const TrendCovariates> covariates) {
+namespace {
+
+// The binned-variogram fit on `lik`'s samples; with `log_likelihood` false the report's
+// log-likelihood is left NaN (the MLE's starting point needs only the parameters).
+FitResult wls_on(const Likelihood& lik, const WlsOptions& opt, bool log_likelihood) {
   if (opt.n_bins < 2) throw std::invalid_argument("n_bins must be at least 2");
   if (opt.min_pairs < 1) throw std::invalid_argument("min_pairs must be at least 1");
-  const Likelihood lik(X, y, base, std::move(covariates));
   Vector e;
   const Vector th = lik.ols_coefficients(&e);
   const int nt = lik.trend_size();
@@ -503,8 +566,8 @@ FitResult fit_wls(PointsRef X, VectorRef y, const Base& base, const WlsOptions& 
     msg << " residual power below zeta2: omega2 clipped to 0;";
   }
   out.params = ChannelParams{th(0), th(1), zeta2, beta, omega2, th.tail(nt - 2)};
-  rep.log_likelihood = lik.full(out.params);
-  rep.n_evaluations = 1;
+  rep.log_likelihood = log_likelihood ? lik.full(out.params) : kNaN;
+  rep.n_evaluations = log_likelihood ? 1 : 0;
   rep.converged = true;
   // Naive standard errors: OLS for the trend (ignoring residual correlation) and the
   // weighted regression's for (ln zeta2, -1/beta), by the delta method.
@@ -527,6 +590,13 @@ FitResult fit_wls(PointsRef X, VectorRef y, const Base& base, const WlsOptions& 
   rep.message = msg.str();
   (void)s2;
   return out;
+}
+
+}  // namespace
+
+FitResult fit_wls(PointsRef X, VectorRef y, const Base& base, const WlsOptions& opt,
+                  std::shared_ptr<const TrendCovariates> covariates) {
+  return wls_on(Likelihood(X, y, base, std::move(covariates)), opt, true);
 }
 
 }  // namespace commfield

@@ -44,6 +44,19 @@ Traces gradient_traces(const Matrix& s, const Matrix& r, const Matrix& d, const 
   }
   return {tr_r, tr_rd, tr_i, q_r, q_rd};
 }
+// The correlation exp(-D / beta), only its lower triangle (the diagonal included; the
+// strict upper triangle zero) when `lower_only`: all that the Cholesky factorisation and the
+// gradient's sums read, at half the exponentials.
+Matrix correlation(const Matrix& d, double beta, bool lower_only) {
+  if (!lower_only) return (-d.array() / beta).exp().matrix();
+  const Eigen::Index m = d.rows();
+  Matrix r(m, m);
+  for (Eigen::Index j = 0; j < m; ++j) {
+    r.col(j).head(j).setZero();
+    r.col(j).tail(m - j) = (-d.col(j).tail(m - j).array() / beta).exp();
+  }
+  return r;
+}
 }  // namespace
 
 Likelihood::Likelihood(PointsRef X, VectorRef y, const Base& base,
@@ -60,9 +73,11 @@ Likelihood::Likelihood(PointsRef X, VectorRef y, const Base& base,
     gamma_(i, 0) = 1.0;
     gamma_(i, 1) = base.gamma2(X(i, 0), X(i, 1));
   }
-  for (Eigen::Index j = 0; j < m; ++j)
-    for (Eigen::Index i = 0; i < m; ++i)
-      dist_(i, j) = std::hypot(X(i, 0) - X(j, 0), X(i, 1) - X(j, 1));
+  for (Eigen::Index j = 0; j < m; ++j) {  // symmetric: hypot(-a, -b) = hypot(a, b) exactly
+    dist_(j, j) = 0.0;
+    for (Eigen::Index i = j + 1; i < m; ++i)
+      dist_(j, i) = dist_(i, j) = std::hypot(X(i, 0) - X(j, 0), X(i, 1) - X(j, 1));
+  }
   if (!(dist_.maxCoeff() > 0.0))
     throw std::invalid_argument("all samples are at one position: the channel cannot be learned");
   // The path-loss trend needs samples at two or more distances from the base.
@@ -124,7 +139,7 @@ double Likelihood::evaluate(double zeta2, double beta, double omega2,
                             Eigen::Matrix<double, P, 1>* grad_trend) const {
   const Eigen::Index m = size();
   const lapack::ScopedThreads threads(m < lapack::kSerialSize);
-  Matrix r = (-dist_.array() / beta).exp().matrix();  // correlation
+  const Matrix r = correlation(dist_, beta, true);  // lower triangle
   Matrix l = zeta2 * r;
   l.diagonal().array() += omega2;
   if (lapack::cholesky_lower(l) != 0) return -std::numeric_limits<double>::infinity();
@@ -182,8 +197,8 @@ ConcentratedPoint Likelihood::concentrate(const Eigen::Vector2d& eta, int order)
   const int t = trend_size();
   const lapack::ScopedThreads threads(m < lapack::kSerialSize);
   const double b = std::exp(eta(0)), ratio = std::exp(eta(1));
-  const Matrix r = (-dist_.array() / b).exp().matrix();  // correlation R
-  Matrix l = r;                                          // C = R + r I = U / zeta2
+  const Matrix r = correlation(dist_, b, order < 2);  // R (order < 2: lower triangle)
+  Matrix l = r;                                       // C = R + r I = U / zeta2
   l.diagonal().array() += ratio;
   if (lapack::cholesky_lower(l) != 0) return out;
   const auto tri = l.triangularView<Eigen::Lower>();

@@ -312,7 +312,7 @@ class MleOptions:
     """
     Options of fit_mle
     """
-    fields: typing.ClassVar[tuple] = ('n_starts', 'max_evaluations', 'xtol_rel', 'bounds', 'start')
+    fields: typing.ClassVar[tuple] = ('n_starts', 'screen_starts', 'max_evaluations', 'xtol_rel', 'bounds', 'start')
     bounds: CovarianceBounds
     def __init__(self, **kwargs) -> None:
         """
@@ -335,6 +335,14 @@ class MleOptions:
         """
     @n_starts.setter
     def n_starts(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def screen_starts(self) -> bool:
+        """
+        run the starts beyond the first only where they pay (see fit_mle)
+        """
+    @screen_starts.setter
+    def screen_starts(self, arg0: bool) -> None:
         ...
     @property
     def start(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:

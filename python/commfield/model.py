@@ -79,6 +79,7 @@ class _Settings:
     base_height: float
     method: str
     n_starts: int
+    screen_starts: bool
     start: ChannelParams | None
     max_evaluations: int
     bounds: dict[str, tuple[float, float]]
@@ -154,6 +155,11 @@ class ChannelModel:
         binned residual correlation).
     n_starts : int
         MLE starting points.
+    screen_starts : bool
+        Run the MLE starts beyond the first only where they were measured to pay: when the
+        first start's optimum is at a bound of zeta2 or omega2, nugget-dominated
+        (omega2 / (zeta2 + omega2) >= 0.25) or shorter-ranged than the samples' median
+        nearest-neighbour distance (``bench/bench_multistart.py``). ``False``: always all.
     start : ChannelParams, optional
         A warm start for the MLE: its zeta2, beta, omega2 are the first starting point
         (e.g. the previous fit when samples were added); ``n_starts=1`` then starts only there.
@@ -287,6 +293,7 @@ class ChannelModel:
         method: Literal["mle", "wls"] = "mle",
         *,
         n_starts: int = 4,
+        screen_starts: bool = True,
         start: ChannelParams | None = None,
         max_evaluations: int = 500,
         bounds: dict[str, tuple[float, float]] | None = None,
@@ -309,6 +316,7 @@ class ChannelModel:
         self.base_height = base_height
         self.method = method
         self.n_starts = n_starts
+        self.screen_starts = screen_starts
         self.start = start
         self.max_evaluations = max_evaluations
         self.bounds = bounds
@@ -381,6 +389,8 @@ class ChannelModel:
             n_starts = integer(self.n_starts, "n_starts")
         except ValueError as err:
             raise ValueError(str(err).replace("an integer in", "a positive integer in")) from None
+        if not isinstance(self.screen_starts, (bool, np.bool_)):
+            raise ValueError(f"screen_starts must be True or False, got {self.screen_starts!r}")
         base = as_xy(self.base, "base")
         obstacles, covariates = self._checked_obstacles(base, solver)
         return _Settings(
@@ -388,6 +398,7 @@ class ChannelModel:
             base_height=check_base_height(self.base_height),
             method=method,
             n_starts=n_starts,
+            screen_starts=bool(self.screen_starts),
             start=start,
             max_evaluations=integer(self.max_evaluations, "max_evaluations", minimum=10),
             bounds=_check_bounds(self.bounds),
@@ -482,7 +493,7 @@ class ChannelModel:
             )
         p = s.start
         start = [np.nan] * 3 if p is None else [p.zeta2, p.beta, p.omega2]
-        return _core.MleOptions(xtol_rel=1e-8, start=start, **common)
+        return _core.MleOptions(xtol_rel=1e-8, start=start, screen_starts=s.screen_starts, **common)
 
     # -- fitting -----------------------------------------------------------------------
     def fit(self, X: Any, y: Any) -> ChannelModel:

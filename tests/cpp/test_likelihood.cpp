@@ -258,7 +258,10 @@ TEST_P(LikelihoodCase, ProfiledEqualsFullAtTheGlsTrend) {
   commfield::Vector trend;
   Eigen::Vector3d gp;
   const double lp = lik.profiled(th, &gp, &trend);
-  const ChannelParams at{trend(0), trend(1), c.at.zeta2, c.at.beta, c.at.omega2};
+  // At exp(th), as profiled evaluates: exp(log x) can be x's neighbour, and the
+  // near-singular case's conditioning (~1e7) turns one ulp into ~1e-9 of the likelihood.
+  const Eigen::Vector3d p = th.array().exp();
+  const ChannelParams at{trend(0), trend(1), p(0), p(1), p(2)};
   Vector5 gf;
   const double lf = lik.full(at, &gf);
   EXPECT_NEAR(lp, lf, 1e-11 * std::abs(lf));

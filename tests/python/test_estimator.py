@@ -119,6 +119,7 @@ def test_get_params_is_the_constructor_signature():
         "base_height",
         "method",
         "n_starts",
+        "screen_starts",
         "start",
         "max_evaluations",
         "bounds",

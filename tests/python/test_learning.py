@@ -247,3 +247,51 @@ def test_user_bounds_bind_with_a_warning(paper_samples, paper_fit, ref):
     assert "beta" in model.report_.bounds_binding
     assert model.params_.beta == pytest.approx(20.0, rel=1e-6)
     assert model.report_.log_likelihood <= paper_fit.report_.log_likelihood + TOL
+
+
+# -- which starts run -------------------------------------------------------------------
+def _field_samples(beta: float, omega2: float, seed: int):
+    p = cf.ChannelParams(K_PL=60.0, n_PL=2.0, zeta2=20.0, beta=beta, omega2=omega2)
+    grid = cf.Grid(size=(100.0, 100.0), cell=0.5)
+    truth = cf.simulate_channel(grid, p, base=(10.0, 10.0), base_height=0.5, seed=1000 + seed)
+    return truth.sample(n=200, seed=seed)
+
+
+def _fit(X, y, **options):
+    base = cf.ChannelModel(base=(10.0, 10.0), base_height=0.5)._core_base()
+    return _core.fit_mle(X, y, base, _core.MleOptions(**options))
+
+
+@pytest.mark.parametrize(
+    ("beta", "omega2", "seed"),
+    [(2.0, 0.5, 3), (1.0, 2.0, 33)],
+    ids=["beta2-nugget-dominated-first", "beta1-below-spacing-first"],
+)
+def test_screened_starts_still_find_the_better_basin(beta, omega2, seed):
+    """Two short-beta fields (from bench/bench_multistart.py's survey) where the first start
+    alone ends in a worse basin: the screen sees it and runs the other starts."""
+    X, y = _field_samples(beta, omega2, seed)
+    one = _fit(X, y, n_starts=1)
+    screened = _fit(X, y, n_starts=4)
+    every = _fit(X, y, n_starts=4, screen_starts=False)
+    assert screened.report.log_likelihood > one.report.log_likelihood + 0.3
+    assert screened.report.log_likelihood == pytest.approx(every.report.log_likelihood, abs=1e-8)
+    assert "from 4 of 4 starts" in screened.report.message
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_screened_starts_stop_at_the_first_on_the_paper_channel(seed):
+    """The paper's beta = 50 m with a nugget (omega2 = 0.5): an interior optimum, the first
+    start's, which the other starts only repeat."""
+    X, y = _field_samples(50.0, 0.5, seed)
+    screened = _fit(X, y, n_starts=4)
+    every = _fit(X, y, n_starts=4, screen_starts=False)
+    assert "from 1 of 4 starts, zeta2 profiled out" in screened.report.message
+    assert screened.report.n_evaluations < every.report.n_evaluations
+    assert screened.report.log_likelihood == pytest.approx(every.report.log_likelihood, abs=1e-8)
+
+
+def test_screen_starts_must_be_a_bool(paper_samples):
+    X, y = paper_samples
+    with pytest.raises(ValueError, match=r"screen_starts must be True or False, got 'no'"):
+        cf.ChannelModel(screen_starts="no").fit(X, y)  # type: ignore[arg-type]

@@ -43,14 +43,22 @@ struct MleOptions {
   /// polished on all the data by Newton's method with the exact Hessian. When zeta2 or
   /// omega2 would end at a bound (found early: the best start's point, or a Newton
   /// iterate, outside their box) or Newton fails, the same starts run again in the box of
-  /// ln(zeta2, beta, omega2), L-BFGS then BOBYQA as a fallback. How often 4 starts beat 1 by > 1e-6 in
-  /// log-likelihood (bench/bench_multistart.py; 100 m workspace, zeta2 = 20, omega2 = 0.5):
-  ///   paper channel beta = 50 m: M = 200 0 of 20 seeds, M = 2000 0 of 4;
-  ///   beta = 2 m: M = 200 1 of 20 (by 0.81), M = 2000 1 of 4 (by 0.14);
-  ///   beta = 5 m: M = 200 1 of 20 (by 1.5e-5), M = 2000 0 of 4;
-  ///   1 start won by up to 1.4e-5 in 3 of 40 short-beta seeds (polish tolerance).
-  /// The extra starts pay only on short-beta channels, rarely, but then by a lot.
+  /// ln(zeta2, beta, omega2), L-BFGS then BOBYQA as a fallback. How often all 4 starts
+  /// beat the first by > 1e-3 in log-likelihood (`python bench/bench_multistart.py 200 40`;
+  /// 100 m workspace, eight channels of 40 fields each, M = 200): the paper's beta = 50 m
+  /// with omega2 = 0.5, beta = 5, 10 m and a nugget-heavy beta = 20 m: never; beta = 2 m:
+  /// 2 of 40 (by up to 2.6); beta = 2 m, omega2 = 5: 4 of 40 (5.5); beta = 1 m, omega2 = 2:
+  /// 5 of 40 (3.2); beta = 5 m, omega2 = 10: 1 of 40 (8.2). So the others run only where
+  /// they pay (screen_starts).
   int n_starts = 4;
+  /// Run the starts beyond the first only where they pay: when the first start's
+  /// fast-path optimum has a nugget share omega2 / (zeta2 + omega2) of at least 0.25 or a
+  /// beta below the samples' median nearest-neighbour distance; when it is not interior
+  /// (zeta2 or omega2 at a bound) or its polish fails, the box search runs every start
+  /// without the other fast-path runs. bench/bench_multistart.py measures it: over 320
+  /// M = 200 fits of eight channels the extra starts found a better optimum (by > 1e-3)
+  /// in 12, all of which the screen ran. false: every start always runs, on both paths.
+  bool screen_starts = true;
   int max_evaluations = 500;  ///< per local optimisation
   double xtol_rel = 1e-8;
   CovarianceBounds bounds;
