@@ -217,10 +217,9 @@ std::pair<Eigen::Vector2d, Eigen::Vector2d> eta_box(const Eigen::Vector3d& llo,
 // spacing, can hide a better basin. Elsewhere the first start's fast-path optimum stands.
 constexpr double kSettledNuggetShare = 0.25;
 
-bool settled(const Optimum& o, double spacing) {
-  if (o.failed) return false;
-  const Eigen::Vector3d c = o.theta.array().exp();
-  return c(2) / (c(0) + c(2)) < kSettledNuggetShare && c(1) >= spacing;
+// `ratio` = omega2 / zeta2: the nugget share is ratio / (1 + ratio).
+bool settled(double beta, double ratio, double spacing) {
+  return ratio / (1.0 + ratio) < kSettledNuggetShare && beta >= spacing;
 }
 
 using ConcentratedRun = detail::BoxMaximumN<2>;
@@ -253,6 +252,24 @@ std::vector<ConcentratedRun> explore_concentrated(const Likelihood& explore,
   return runs;
 }
 
+// ln(zeta2, beta, omega2) of eta = (ln beta, ln r) and zeta2.
+Eigen::Vector3d theta_of(const Eigen::Vector2d& eta, double zeta2) {
+  const double lz = std::log(zeta2);
+  return Eigen::Vector3d(lz, eta(0), eta(1) + lz);
+}
+
+// Strictly inside the box of ln(zeta2, beta, omega2) (not at a bound, to 1e-6 relative).
+bool in_box(const Eigen::Vector2d& eta, double zeta2, const Eigen::Vector3d& llo,
+            const Eigen::Vector3d& lhi) {
+  if (!(zeta2 > 0.0) || !std::isfinite(zeta2)) return false;
+  const Eigen::Vector3d th = theta_of(eta, zeta2);
+  for (int k = 0; k < 3; ++k) {
+    const double tol = 1e-6 * std::max(1.0, std::abs(llo(k)));
+    if (!(th(k) > llo(k) + tol && th(k) < lhi(k) - tol)) return false;
+  }
+  return true;
+}
+
 // Fast path: Newton's method with the exact Hessian on all the data from the best of
 // `runs` (explore_concentrated; ties to the earlier). Its optimum is the 3-D one when zeta2
 // and omega2 end strictly inside their bounds; otherwise (or when Newton does not converge)
@@ -269,18 +286,8 @@ Optimum polish_concentrated(const Likelihood& lik, const Likelihood& explore,
     if (!runs[k].failed && (best < 0 || runs[k].ll > runs[best].ll)) best = k;
   out.run = best;
   if (best < 0) return out;
-  const auto theta_of = [](const Eigen::Vector2d& eta, double zeta2) {
-    const double lz = std::log(zeta2);
-    return Eigen::Vector3d(lz, eta(0), eta(1) + lz);
-  };
   const InBox inside = [&](const Eigen::Vector2d& eta, double zeta2) {
-    if (!(zeta2 > 0.0) || !std::isfinite(zeta2)) return false;
-    const Eigen::Vector3d th = theta_of(eta, zeta2);
-    for (int k = 0; k < 3; ++k) {
-      const double tol = 1e-6 * std::max(1.0, std::abs(llo(k)));
-      if (!(th(k) > llo(k) + tol && th(k) < lhi(k) - tol)) return false;
-    }
-    return true;
+    return in_box(eta, zeta2, llo, lhi);
   };
   // The best basin's point is outside the box already: the optimum is at a bound.
   const Eigen::Vector2d eta0 = runs[best].theta;
@@ -420,29 +427,44 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   int evaluations = 0;
   std::string message;
   std::string optimizer = "LD_LBFGS";
-  // The fast path from the first start; the other starts join where they pay (`settled`).
-  // Screened, a first start that ends at a bound (or whose Newton polish fails) goes
-  // straight to the box search, which runs every start.
+  // The fast path. Screened, the first start explores alone and the others join unless its
+  // basin is `settled` (judged at the explored point, then again at the polished optimum);
+  // a first basin at a bound of zeta2 or omega2 (or a failed polish) goes to the box search,
+  // which runs every start.
   const auto [elo, ehi] = eta_box(llo, lhi);
-  std::vector<ConcentratedRun> runs = explore_concentrated(explore, {starts[0]}, elo, ehi, opt);
-  evaluations += runs[0].evaluations;
-  Optimum best = polish_concentrated(lik, explore, runs, llo, lhi, opt, evaluations);
-  int n_used = 1;
-  const bool more = opt.screen_starts
-                        ? !best.failed && !settled(best, suggest_taper_range(X, 1))
-                        : true;
-  if (starts.size() > 1 && more) {
+  const bool screen = opt.screen_starts && starts.size() > 1;
+  const double spacing = screen ? suggest_taper_range(X, 1) : 0.0;
+  std::vector<ConcentratedRun> runs = explore_concentrated(
+      explore, screen ? std::vector<Eigen::Vector3d>{starts[0]} : starts, elo, ehi, opt);
+  for (const ConcentratedRun& r : runs) evaluations += r.evaluations;
+  const auto explore_the_rest = [&] {
     const std::vector<Eigen::Vector3d> rest(starts.begin() + 1, starts.end());
     for (ConcentratedRun& r : explore_concentrated(explore, rest, elo, ehi, opt)) {
       evaluations += r.evaluations;
       runs.push_back(r);
     }
-    n_used = static_cast<int>(starts.size());
+  };
+  // Screened: a first basin already at a bound skips the other fast-path runs.
+  bool bound_first = false;
+  if (screen && !runs[0].failed) {
+    ++evaluations;
+    bound_first = !in_box(runs[0].theta, explore.concentrated(runs[0].theta, 0).zeta2, llo, lhi);
+  }
+  if (screen && !bound_first &&
+      !(!runs[0].failed &&
+        settled(std::exp(runs[0].theta(0)), std::exp(runs[0].theta(1)), spacing)))
+    explore_the_rest();
+  Optimum best = bound_first ? Optimum{}
+                             : polish_concentrated(lik, explore, runs, llo, lhi, opt, evaluations);
+  if (screen && runs.size() == 1 && !best.failed &&
+      !settled(std::exp(best.theta(1)), std::exp(best.theta(2) - best.theta(0)), spacing)) {
+    explore_the_rest();
     int top = -1;  // as polish_concentrated picks: the best run, ties to the earlier
-    for (int k = 0; k < n_used; ++k)
+    for (int k = 0; k < static_cast<int>(runs.size()); ++k)
       if (!runs[k].failed && (top < 0 || runs[k].ll > runs[top].ll)) top = k;
     if (top != best.run) best = polish_concentrated(lik, explore, runs, llo, lhi, opt, evaluations);
   }
+  const int n_used = static_cast<int>(runs.size());
   const bool fast = !best.failed;
   // Optima at a bound: the box search from every start, as before the fast path (its
   // results, which the online learning's missions depend on, stay as they were).
