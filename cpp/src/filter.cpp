@@ -324,21 +324,30 @@ void LocalAssessments::receive(int m, int j, double dt) {
   waiting_[static_cast<std::size_t>(m)].push_back({slot, dt});
 }
 
-void LocalAssessments::psi_into(const Stamp& s, double* out) const {
+template <class Out>
+void LocalAssessments::psi_rows(const Stamp& s, Out out) const {
   // Disk::place's expressions for the quartic, cell by cell: the same Psi bit for bit.
   const psi_kernel::Quartic k{s.alpha, s.r2, 0.0};
   const double y0 = grid_.y0(), h = grid_.cell(), y = s.y;
-  long off = 0;
   for (const DiskRow& r : s.rows) {
+    if (r.j1 <= r.j0) continue;
     const double dx2 = r.dx * r.dx;
-    double* PS = out + off - r.j0;
+    double* PS = out(r) - r.j0;
     for (int j = r.j0; j < r.j1; ++j) {
       const double dy = (y0 + (j + 0.5) * h) - y;
       const double d2 = dx2 + dy * dy;
       PS[j] = k.psi(d2);
     }
-    off += r.j1 - r.j0;
   }
+}
+
+void LocalAssessments::psi_into(const Stamp& s, double* out) const {
+  long off = 0;
+  psi_rows(s, [&](const DiskRow& r) {
+    double* at = out + off;
+    off += r.j1 - r.j0;
+    return at;
+  });
 }
 
 const double* LocalAssessments::psi_of(const Stamp& s) const {
@@ -376,8 +385,16 @@ void for_each_bit(const std::uint64_t* words, std::size_t n_words, Fn&& fn) {
 
 void LocalAssessments::run_reaching(int m, const Box& region) const {
   if (order_ == Order::Regrouped) {  // any order: just the updates that reach the region
+    // The senders whose disks of the batch come near the region (no branch per sender),
+    // then their waiting disks that reach it.
+    near_.resize(static_cast<std::size_t>(n_robots_));
+    int n_near = 0;
     for (int j = 0; j < n_robots_; ++j) {
-      if (!sender_box_[static_cast<std::size_t>(j)].overlaps(region)) continue;
+      near_[static_cast<std::size_t>(n_near)] = j;
+      n_near += sender_box_[static_cast<std::size_t>(j)].meets(region) ? 1 : 0;
+    }
+    for (int k = 0; k < n_near; ++k) {
+      const int j = near_[static_cast<std::size_t>(k)];
       std::uint64_t* bits = mask(m, j);
       for_each_bit(bits, words_, [&](int t) {
         const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
@@ -472,38 +489,55 @@ void LocalAssessments::fuse(const Group& grp) const {
     return ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
                  static_cast<std::size_t>(j)];
   };
-  // Psi of the sender's disk of step t: from the sender's cache (fuse_all) or the stamp.
-  auto psi = [&](int t) -> const double* {
-    return cached_j_ == j ? cached_[static_cast<std::size_t>(t)] : psi_of(stamp(t));
-  };
+  if (cached_j_ != j) cache_sender(j);
+  const Box& b = cached_box_;
+  const double* V = padded_data_;
+  const long ny = grid_.ny();
+  double* info = info_[static_cast<std::size_t>(m)].data();
   if (!summed(grp)) {
-    for_each_bit(bits, words_, [&](int t) { apply(m, stamp(t), stamp(t).dt, psi(t)); });
-  } else {
-    const Box& u = grp.box;
-    const long w = u.j1 - u.j0 + 1, area = static_cast<long>(u.i1 - u.i0 + 1) * w;
-    sum_.assign(static_cast<std::size_t>(area), 0.0);
+    // Disk by disk, as add_disk_information adds them, Psi from the sender's chunks.
     for_each_bit(bits, words_, [&](int t) {
       const Stamp& s = stamp(t);
-      const double* P = psi(t);
       const double dt = s.dt;
-      long off = 0;
+      const Run* run = runs_.data() + runs_of_[static_cast<std::size_t>(t)];
       for (const DiskRow& r : s.rows) {
-        double* S = sum_.data() + static_cast<long>(r.i - u.i0) * w + (r.j0 - u.j0);
-        const double* PS = P + off;
-        const int len = r.j1 - r.j0;
+        if (r.j1 <= r.j0) continue;
+        double* I = info + r.i * ny;
+        const double* PS = V + run->value + (r.j0 - b.j0) % kChunk - r.j0;
+        ++run;
 #pragma omp simd
-        for (int k = 0; k < len; ++k) S[k] += PS[k] * dt;
-        off += len;
+        for (int jj = r.j0; jj < r.j1; ++jj) I[jj] += PS[jj] * dt;
       }
     });
-    // The summed disks onto the map, the box row by row (x + 0 = x where no disk reached).
-    const long ny = grid_.ny();
-    double* info = info_[static_cast<std::size_t>(m)].data();
+  } else {
+    // The group's disks summed on the sender's box (cache_sender's chunks: whole aligned
+    // runs of 8 cells, 0 outside a disk, so x + 0 dt = x there), cell by cell in step order,
+    // then added to the map over the group's box (x + 0 = x where no disk reached).
+    const Box& u = grp.box;
+    const long stride = cached_stride_;
+    const std::size_t need = static_cast<std::size_t>(b.i1 - b.i0 + 1) * static_cast<std::size_t>(stride);
+    double* S = aligned_chunks(sum_, need);
+    const long q0 = (u.j0 - b.j0) / kChunk, q1 = (u.j1 - b.j0) / kChunk;
+    for (int i = u.i0; i <= u.i1; ++i)
+      std::fill_n(S + static_cast<long>(i - b.i0) * stride + q0 * kChunk, (q1 - q0 + 1) * kChunk, 0.0);
+    for_each_bit(bits, words_, [&](int t) {
+      const double dt = stamp(t).dt;
+      const std::size_t end = runs_of_[static_cast<std::size_t>(t) + 1];
+      for (std::size_t k = runs_of_[static_cast<std::size_t>(t)]; k < end; ++k) {
+        const Run& r = runs_[k];
+        double* SS = S + r.at;
+        const double* PS = V + r.value;
+        for (long c = 0; c < r.n; ++c, SS += kChunk, PS += kChunk)
+#pragma omp simd
+          for (int e = 0; e < kChunk; ++e) SS[e] += PS[e] * dt;
+      }
+    });
+    const long w = u.j1 - u.j0 + 1;
     for (int i = u.i0; i <= u.i1; ++i) {
       double* I = info + static_cast<long>(i) * ny + u.j0;
-      const double* S = sum_.data() + static_cast<long>(i - u.i0) * w;
+      const double* SS = S + static_cast<long>(i - b.i0) * stride + (u.j0 - b.j0);
 #pragma omp simd
-      for (long k = 0; k < w; ++k) I[k] += S[k];
+      for (long k = 0; k < w; ++k) I[k] += SS[k];
     }
   }
   std::fill(bits, bits + words_, std::uint64_t{0});
@@ -529,24 +563,20 @@ void LocalAssessments::fuse_map(int m) const {
     prev = g;
   }
   fuse(prev);
+  cached_j_ = -1;  // a later step posts more disks
 }
 
 void LocalAssessments::fuse_all() const {
   // Sender-major: a sender's disks stay in cache while every map that received them takes
-  // their sum; maps in order.
-  // Recomputed Psi of a sender's disks is computed once for all its receivers.
+  // their sum; maps in order. A sender's disks are laid out (cache_sender, recomputed Psi
+  // among them) once for all its receivers.
   Group prev;
   for (int j = 0; j < n_robots_; ++j) {
-    bool first = true;
     for (int m = 0; m < size(); ++m) {
       if (!any_bit(mask(m, j), words_)) continue;
       const Group g = group(m, j);
       prefetch(g);
       fuse(prev);
-      if (first) {
-        cache_sender(j);
-        first = false;
-      }
       prev = g;
     }
   }
@@ -554,26 +584,69 @@ void LocalAssessments::fuse_all() const {
   cached_j_ = -1;
 }
 
+double* LocalAssessments::aligned_chunks(std::vector<double>& v, std::size_t n) {
+  // Room for n values from a 64-byte boundary (a chunk of 8 doubles per cache line).
+  if (v.size() < n + kChunk) v.resize(n + kChunk);
+  const auto a = reinterpret_cast<std::uintptr_t>(v.data());
+  return v.data() + ((64 - a % 64) % 64) / sizeof(double);
+}
+
 void LocalAssessments::cache_sender(int j) const {
-  cached_.assign(static_cast<std::size_t>(batch_), nullptr);
-  std::size_t need = 0;
+  // The sender's disks of this batch: the stamps posted since it began (older slots are
+  // stale, and no bit names them).
+  const long first = step_ - step_in_batch_;
+  auto stamp = [&](int t) -> const Stamp& {
+    return ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
+                 static_cast<std::size_t>(j)];
+  };
+  auto current = [&](const Stamp& s) { return s.step >= first && s.n_cells > 0; };
+  // Each disk row as a run of whole chunks of kChunk cells on the sender's box (the union
+  // of its disks of the batch, rows of cached_stride_ cells), Psi in the row's cells and 0
+  // around them.
+  const Box& b = sender_box_[static_cast<std::size_t>(j)];
+  cached_box_ = b;
+  cached_stride_ = (static_cast<long>(b.j1 - b.j0 + 1) + kChunk - 1) / kChunk * kChunk;
+  runs_.clear();
+  runs_of_.assign(static_cast<std::size_t>(batch_) + 1, 0);
+  long values = 0;
   for (int t = 0; t < batch_; ++t) {
-    const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
-                           static_cast<std::size_t>(j)];
-    if (s.recompute) need += static_cast<std::size_t>(s.n_cells);
-  }
-  if (sender_psi_.size() < need) sender_psi_.resize(need);
-  std::size_t off = 0;
-  for (int t = 0; t < batch_; ++t) {
-    const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
-                           static_cast<std::size_t>(j)];
-    if (!s.recompute) {
-      cached_[static_cast<std::size_t>(t)] = s.psi.data();
-      continue;
+    runs_of_[static_cast<std::size_t>(t)] = runs_.size();
+    const Stamp& s = stamp(t);
+    if (!current(s)) continue;
+    for (const DiskRow& r : s.rows) {
+      if (r.j1 <= r.j0) continue;
+      const int qa = (r.j0 - b.j0) / kChunk, qb = (r.j1 - 1 - b.j0) / kChunk;
+      runs_.push_back({static_cast<long>(r.i - b.i0) * cached_stride_ + qa * kChunk, values,
+                       static_cast<long>(qb - qa + 1)});
+      values += static_cast<long>(qb - qa + 1) * kChunk;
     }
-    psi_into(s, sender_psi_.data() + off);
-    cached_[static_cast<std::size_t>(t)] = sender_psi_.data() + off;
-    off += static_cast<std::size_t>(s.n_cells);
+  }
+  runs_of_[static_cast<std::size_t>(batch_)] = runs_.size();
+  padded_data_ = aligned_chunks(padded_, static_cast<std::size_t>(values));
+  for (int t = 0; t < batch_; ++t) {
+    const Stamp& s = stamp(t);
+    if (!current(s)) continue;
+    // Row by row: 0 before and after the row's cells in its chunks, its Psi in between
+    // (recomputed, or the stamp's).
+    const Run* run = runs_.data() + runs_of_[static_cast<std::size_t>(t)];
+    auto row = [&](const DiskRow& r) {
+      // The chunks between the first and the last hold the row's cells only.
+      double* V = padded_data_ + run->value;
+      double* last = V + (run->n - 1) * kChunk;
+      for (int e = 0; e < kChunk; ++e) V[e] = last[e] = 0.0;
+      ++run;
+      return V + (r.j0 - b.j0) % kChunk;
+    };
+    if (s.recompute) {
+      psi_rows(s, row);
+    } else {
+      const double* P = s.psi.data();
+      for (const DiskRow& r : s.rows) {
+        if (r.j1 <= r.j0) continue;
+        std::copy(P, P + (r.j1 - r.j0), row(r));
+        P += r.j1 - r.j0;
+      }
+    }
   }
   cached_j_ = j;
 }

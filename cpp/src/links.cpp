@@ -60,11 +60,12 @@ LinkModel::LinkModel(const LinkConfig& config, int n_robots)
     : cfg_(config),
       kind_(kind_of(config.kind)),
       n_(counted(n_robots)),
-      links_(static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_), 0) {
+      words_((static_cast<std::size_t>(n_) + 63) / 64),
+      links_(static_cast<std::size_t>(n_) * words_, 0) {
   cfg_.validate();
   // Always and never: once and for all.
   for (int a = 0; a < n_; ++a)
-    for (int b = 0; b < n_; ++b) links_[index(a, b)] = a == b || kind_ == Kind::Always;
+    for (int b = 0; b < n_; ++b) set(a, b, a == b || kind_ == Kind::Always);
 }
 
 bool LinkModel::pair_linked(const Points& pos, int a, int b, Rng& rng) const {
@@ -115,23 +116,21 @@ void LinkModel::draw(const Points& pos, Rng& rng) {
     // exact gain (fading_linked).
     xs_.resize(static_cast<std::size_t>(n_));
     ys_.resize(static_cast<std::size_t>(n_));
-    over_.resize(static_cast<std::size_t>(n_));
-    margin_.resize(static_cast<std::size_t>(n_));
-    log_.resize(static_cast<std::size_t>(n_));
+    code_.resize(static_cast<std::size_t>(n_));
     for (int k = 0; k < n_; ++k) {
       xs_[static_cast<std::size_t>(k)] = pos(k, 0);
       ys_[static_cast<std::size_t>(k)] = pos(k, 1);
     }
     const double* X = xs_.data();
     const double* Y = ys_.data();
-    double* O = over_.data();
-    double* M = margin_.data();
-    double* L = log_.data();
+    std::int32_t* C = code_.data();
     const double K = cfg_.K, tn = 10.0 * cfg_.n, sigma = cfg_.sigma, thr = cfg_.threshold;
     const double m0 = 1e-7 * (1.0 + std::abs(K) + tn + std::abs(thr));
+    const bool cut = obstacles_ != nullptr;
+    std::fill(links_.begin(), links_.end(), std::uint64_t{0});
     std::size_t p = 0;
     for (int a = 0; a < n_; ++a) {
-      links_[index(a, a)] = 1;
+      set(a, a, true);
       const double xa = X[a], ya = Y[a];
       const double* Z = normals_.data() + p;  // pair (a, b): Z[b - a - 1]
       const int n = n_;
@@ -141,26 +140,35 @@ void LinkModel::draw(const Points& pos, Rng& rng) {
         const double d2 = dx * dx + dy * dy;
         // Below 1 mm (log10 d < -3) the gain takes 1 mm: left to the exact gain below.
         const double l = 0.5 * approx_log10(d2);
-        L[b] = l;
         const double fade = sigma * Z[b - a - 1];
-        O[b] = (K - tn * l + fade) - thr;
-        M[b] = m0 + 1e-7 * (tn * std::fabs(l) + std::fabs(fade));
+        const double over = (K - tn * l + fade) - thr;
+        const double margin = m0 + 1e-7 * (tn * std::fabs(l) + std::fabs(fade));
+        // Bits 0-1, the side: 0 below the threshold, 1 too near it to say, 2 above it;
+        // bit 2: below 1 mm.
+        C[b] = static_cast<std::int32_t>(over >= -margin) + static_cast<std::int32_t>(over > margin) +
+               (l < -2.99 ? 4 : 0);
       }
+      std::uint64_t* row_a = links_.data() + row(a);
+      const std::size_t col_a = static_cast<std::size_t>(a) / 64;
+      const int bit_a = a % 64;
       for (int b = a + 1; b < n_; ++b, ++p) {
-        // 0: below the threshold, 1: too near it to say, 2: above it.
-        const int side = (O[b] >= -M[b] ? 1 : 0) + (O[b] > M[b] ? 1 : 0);
-        const bool exact = side == 1 || (side == 2 && obstacles_) || L[b] < -2.99;
-        const std::uint8_t c =
-            exact ? (fading_linked(pos, a, b, normals_[p]) ? 1 : 0) : static_cast<std::uint8_t>(side / 2);
-        links_[index(a, b)] = links_[index(b, a)] = c;
+        const int side = C[b] & 3;
+        std::uint64_t c = static_cast<std::uint64_t>(side >> 1);
+        if ((side == 1) | ((side == 2) & cut) | (C[b] >> 2))
+          c = fading_linked(pos, a, b, normals_[p]) ? 1 : 0;
+        row_a[static_cast<std::size_t>(b) / 64] |= c << (b % 64);
+        links_[row(b) + col_a] |= c << bit_a;
       }
     }
     return;
   }
   for (int a = 0; a < n_; ++a) {
-    links_[index(a, a)] = 1;
-    for (int b = a + 1; b < n_; ++b)
-      links_[index(a, b)] = links_[index(b, a)] = pair_linked(pos, a, b, rng) ? 1 : 0;
+    set(a, a, true);
+    for (int b = a + 1; b < n_; ++b) {
+      const bool on = pair_linked(pos, a, b, rng);
+      set(a, b, on);
+      set(b, a, on);
+    }
   }
 }
 

@@ -488,9 +488,9 @@ void Mission::place_robots() {
 void Mission::share_measurements() {
   const int n = cfg_.n_robots;
   for (int l = 0; l < n; ++l) {
-    for (int j = 0; j < n; ++j)
-      if (links_.linked(l, j))
-        memory_->receive(l, static_cast<std::int64_t>(cell_index(pos_(j, 0), pos_(j, 1))));
+    links_.for_each_linked(l, [&](int j) {
+      memory_->receive(l, static_cast<std::int64_t>(cell_index(pos_(j, 0), pos_(j, 1))));
+    });
     if (memory_->samples_due(l)) events_.push_back({l, EventKind::Samples});
   }
 }
@@ -525,8 +525,9 @@ void Mission::observe() {
   for (int j = 0; j < n; ++j)
     if (delivered_[static_cast<std::size_t>(j)]) local_.post(j, disks_[static_cast<std::size_t>(j)]);
   for (int l = 0; l < n; ++l)
-    for (int j = 0; j < n; ++j)
-      if (delivered_[static_cast<std::size_t>(j)] && links_.linked(l, j)) local_.receive(l, j, dt);
+    links_.for_each_linked(l, [&](int j) {
+      if (delivered_[static_cast<std::size_t>(j)]) local_.receive(l, j, dt);
+    });
 }
 
 // 5, mode 1: Eq. (8), clipped to the workspace; ||f|| < eps1, or f = 0, stalls.

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -445,4 +446,143 @@ TEST(LocalAssessments, RecomputedPsiIsTheDisksBitForBit) {
     for (int l = 0; l < n; ++l)
       ASSERT_TRUE(team.information(l).cwiseEqual(eager[l].information()).all()) << step;
   }
+}
+
+// Order::Regrouped against the straightforward computation of what it adds, bit for bit: a
+// read of a region adds, sender by sender and then step by step, each waiting disk whose box
+// meets the region's, I += Psi dt cell by cell; a whole-map read and the end of a batch add,
+// sender by sender, a sender's waiting disks summed in step order (S = 0, S += Psi dt) on the
+// box of its disks, then I += S over the box; or, for one disk or disks far apart (the box
+// larger than twice their cells), disk by disk. Robots creep (summed groups, disks of the
+// same and of different chunk layouts), sometimes jump (disks far apart), touch the edges;
+// batches of 5 and 64 steps; the quartic (recomputed Psi) and a table (kept Psi).
+TEST(LocalAssessments, RegroupedSumsAreTheStraightforwardOnesBitForBit) {
+  using Box = std::array<int, 4>;  // i0, i1, j0, j1 inclusive
+  struct Wait {
+    int t;
+    std::vector<DiskRow> rows;
+    std::vector<double> psi;
+    Box box;
+    long cells;
+  };
+  auto box_of = [](const Disk& d) {
+    Box b{1 << 30, -1, 1 << 30, -1};
+    for (const DiskRow& r : d.rows())
+      if (r.j1 > r.j0) b = {std::min(b[0], r.i), std::max(b[1], r.i), std::min(b[2], r.j0), std::max(b[3], r.j1 - 1)};
+    return b;
+  };
+  auto meets = [](const Box& a, const Box& b) {
+    return a[0] <= b[1] && b[0] <= a[1] && a[2] <= b[3] && b[2] <= a[3];
+  };
+  const Grid g(0.0, 0.0, 0.5, 70, 64);
+  const double side_x = 35.0, side_y = 32.0, dt = 0.1, P0 = 0.6;
+  long summed_groups = 0, disk_groups = 0, region_adds = 0;
+  for (const Sensing& s : {Sensing::quartic(0.04, 5.0),
+                           Sensing::table(3.0, {25.0, 12.0, 3.0, 0.0}, {0.0, -8.0, -6.0, -1.0})}) {
+    for (const int batch : {5, 64}) {
+      const int n = 6;
+      LocalAssessments team(g, P0, n, n, batch, LocalAssessments::Order::Regrouped);
+      std::vector<GridMap> want(static_cast<std::size_t>(n), GridMap::Constant(g.nx(), g.ny(), 1.0 / P0));
+      std::vector<std::vector<std::vector<Wait>>> waiting(
+          static_cast<std::size_t>(n), std::vector<std::vector<Wait>>(static_cast<std::size_t>(n)));
+      std::vector<Disk> disks(static_cast<std::size_t>(n), Disk(g, s));
+      Rng rng(static_cast<std::uint64_t>(40 + batch));
+      std::vector<double> x(n), y(n);
+      for (int k = 0; k < n; ++k) x[k] = side_x * rng.uniform(), y[k] = side_y * rng.uniform();
+      auto add_disk = [&](GridMap& I, const Wait& w) {
+        long off = 0;
+        for (const DiskRow& r : w.rows)
+          for (int j = r.j0; j < r.j1; ++j) I(r.i, j) += w.psi[static_cast<std::size_t>(off++)] * dt;
+      };
+      auto add_all = [&](int m) {  // a whole-map read, or the end of a batch
+        for (int j = 0; j < n; ++j) {
+          auto& ws = waiting[static_cast<std::size_t>(m)][static_cast<std::size_t>(j)];
+          if (ws.empty()) continue;
+          Box u = ws[0].box;
+          long cells = 0;
+          for (const Wait& w : ws) {
+            u = {std::min(u[0], w.box[0]), std::max(u[1], w.box[1]), std::min(u[2], w.box[2]), std::max(u[3], w.box[3])};
+            cells += w.cells;
+          }
+          const long area = static_cast<long>(u[1] - u[0] + 1) * (u[3] - u[2] + 1);
+          if (ws.size() > 1 && area <= 2 * cells) {
+            GridMap S = GridMap::Zero(g.nx(), g.ny());
+            for (const Wait& w : ws) add_disk(S, w);
+            for (int i = u[0]; i <= u[1]; ++i)
+              for (int j = u[2]; j <= u[3]; ++j) want[static_cast<std::size_t>(m)](i, j) += S(i, j);
+            ++summed_groups;
+          } else {
+            for (const Wait& w : ws) add_disk(want[static_cast<std::size_t>(m)], w);
+            ++disk_groups;
+          }
+          ws.clear();
+        }
+      };
+      int in_batch = 0;
+      for (int step = 0; step < 3 * batch + 7; ++step) {
+        if (in_batch == batch) {
+          for (int m = 0; m < n; ++m) add_all(m);
+          in_batch = 0;
+        }
+        team.begin_step();
+        ++in_batch;
+        for (int k = 0; k < n; ++k) {
+          disks[k].place(g, x[k], y[k]);
+          if (rng.uniform() < 0.9) {
+            team.post(k, disks[k]);
+            for (int l = 0; l < n; ++l)
+              if (l == k || rng.uniform() < 0.6) {
+                team.receive(l, k, dt);
+                if (disks[k].n_cells() > 0) {
+                  const Disk& d = disks[k];
+                  waiting[static_cast<std::size_t>(l)][static_cast<std::size_t>(k)].push_back(
+                      {step, std::vector<DiskRow>(d.rows().begin(), d.rows().end()),
+                       std::vector<double>(d.psi(), d.psi() + d.n_cells()), box_of(d), d.n_cells()});
+                }
+              }
+          }
+        }
+        for (int l = 0; l < n; ++l) {
+          if (rng.uniform() < 0.05) {  // a whole map
+            add_all(l);
+            ASSERT_TRUE(team.information(l).cwiseEqual(want[static_cast<std::size_t>(l)]).all()) << step;
+            continue;
+          }
+          // The robot's own disk: the waiting disks that reach it, sender by sender.
+          const Box region = box_of(disks[l]);
+          if (region[1] < region[0]) continue;
+          for (int j = 0; j < n; ++j) {
+            auto& ws = waiting[static_cast<std::size_t>(l)][static_cast<std::size_t>(j)];
+            std::vector<Wait> keep;
+            for (Wait& w : ws) {
+              if (meets(w.box, region)) {
+                add_disk(want[static_cast<std::size_t>(l)], w);
+                ++region_adds;
+              } else {
+                keep.push_back(std::move(w));
+              }
+            }
+            ws = std::move(keep);
+          }
+          const GridMap& got = team.information(l, disks[l]);
+          for (const DiskRow& r : disks[l].rows())
+            for (int j = r.j0; j < r.j1; ++j)
+              ASSERT_EQ(got(r.i, j), want[static_cast<std::size_t>(l)](r.i, j)) << "step " << step;
+        }
+        for (int k = 0; k < n; ++k) {  // creep, sometimes jump
+          const bool jump = rng.uniform() < 0.02;
+          const double sx = jump ? side_x : 0.25, sy = jump ? side_y : 0.25;
+          x[k] = std::clamp(x[k] + sx * (rng.uniform() - 0.5), 0.0, side_x);
+          y[k] = std::clamp(y[k] + sy * (rng.uniform() - 0.5), 0.0, side_y);
+        }
+      }
+      for (int m = 0; m < n; ++m) {
+        add_all(m);
+        ASSERT_TRUE(team.information(m).cwiseEqual(want[static_cast<std::size_t>(m)]).all()) << m;
+      }
+    }
+  }
+  EXPECT_GT(summed_groups, 50);
+  EXPECT_GT(disk_groups, 10);
+  EXPECT_GT(region_adds, 100);
 }

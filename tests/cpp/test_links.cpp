@@ -1,9 +1,11 @@
 // The robot-robot links: the four kinds, the draw's use of the generator, the checks.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <memory>
 
@@ -257,4 +259,57 @@ TEST(LinkModel, FadingLinksEqualTheStraightforwardGainEverywhere) {
     EXPECT_GT(n_linked, n_pairs / 20);  // both answers occur often
     EXPECT_LT(n_linked, n_pairs - n_pairs / 20);
   }
+}
+
+// A team of more than 64 robots (rows of several words): linked() and for_each_linked() give
+// the straightforward gain's links, for_each_linked() each linked robot once, in order (the
+// robot itself among them), the kernel's shared observations read them so.
+TEST(LinkModel, ManyRobotsListTheirLinksInOrder) {
+  LinkConfig c = config("fading");
+  c.K = 60.0;
+  c.n = 2.0;
+  c.sigma = 4.0;
+  c.threshold = 25.0;
+  for (const int n : {64, 65, 130}) {
+    LinkModel fading(c, n);
+    Rng rng(11), ref(11), where(12);
+    long n_linked = 0, n_pairs = 0;
+    for (int step = 0; step < 5; ++step) {
+      Points p(n, 2);
+      for (int k = 0; k < n; ++k) p.row(k) << 300.0 * where.uniform(), 300.0 * where.uniform();
+      fading.draw(p, rng);
+      std::vector<std::vector<int>> want(static_cast<std::size_t>(n));
+      for (int a = 0; a < n; ++a) want[static_cast<std::size_t>(a)].push_back(a);
+      for (int a = 0; a < n; ++a)
+        for (int b = a + 1; b < n; ++b) {
+          const double dx = p(a, 0) - p(b, 0), dy = p(a, 1) - p(b, 1);
+          const double dist = std::max(std::sqrt(dx * dx + dy * dy), 1e-3);
+          const double gain = c.K - 10.0 * c.n * std::log10(dist) + c.sigma * ref.normal();
+          ASSERT_EQ(fading.linked(a, b), gain >= c.threshold) << n << ": " << a << "-" << b;
+          ASSERT_EQ(fading.linked(b, a), gain >= c.threshold) << n << ": " << b << "-" << a;
+          if (gain >= c.threshold) {
+            want[static_cast<std::size_t>(a)].push_back(b);
+            want[static_cast<std::size_t>(b)].push_back(a);
+            ++n_linked;
+          }
+          ++n_pairs;
+        }
+      for (int a = 0; a < n; ++a) {
+        std::vector<int> got;
+        fading.for_each_linked(a, [&](int b) { got.push_back(b); });
+        std::vector<int>& w = want[static_cast<std::size_t>(a)];
+        std::sort(w.begin(), w.end());
+        ASSERT_EQ(got, w) << n << ": robot " << a;
+      }
+    }
+    EXPECT_GT(n_linked, n_pairs / 20);
+    EXPECT_LT(n_linked, n_pairs - n_pairs / 20);
+  }
+  LinkModel always(config("always"), 70), never(config("never"), 70);
+  std::vector<int> all, self;
+  always.for_each_linked(69, [&](int b) { all.push_back(b); });
+  never.for_each_linked(69, [&](int b) { self.push_back(b); });
+  EXPECT_EQ(all.size(), 70u);
+  EXPECT_EQ(all.back(), 69);
+  EXPECT_EQ(self, std::vector<int>{69});
 }

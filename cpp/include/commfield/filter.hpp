@@ -163,6 +163,9 @@ class LocalAssessments {
     bool overlaps(const Box& o) const {
       return i0 <= o.i1 && o.i0 <= i1 && j0 <= o.j1 && o.j0 <= j1;
     }
+    bool meets(const Box& o) const {  // overlaps(o), without branches
+      return (i0 <= o.i1) & (o.i0 <= i1) & (j0 <= o.j1) & (o.j0 <= j1);
+    }
   };
   struct Stamp {  // a posted disk: its rows and Psi per cell
     std::vector<DiskRow> rows;
@@ -184,10 +187,13 @@ class LocalAssessments {
   static void widen(Box& b, const Box& o);
   Stamp& stamp_of(int j);  // this step's slot of robot j
   void psi_into(const Stamp& s, double* out) const;  // the stamp's Psi per cell
+  // The same, each non-empty row's cells at out(row) (a double*), rows in order.
+  template <class Out>
+  void psi_rows(const Stamp& s, Out out) const;
   const double* psi_of(const Stamp& s) const;         // its Psi (kept, or into scratch_)
   // Adds the stamp with weight dt to map m, its Psi given (or null: psi_of).
   void apply(int m, const Stamp& s, double dt, const double* psi) const;
-  void cache_sender(int j) const;  // Psi of sender j's disks of the batch into cached_
+  void cache_sender(int j) const;  // sender j's disks of the batch into the chunks below
   void run_all(int m) const;
   void run_reaching(int m, const Box& region) const;
   // Order::Regrouped: the waiting updates of map m from sender j, one bit per step of the
@@ -220,16 +226,32 @@ class LocalAssessments {
   std::vector<Stamp> ring_;  // batch_ x n_robots_: slot = step_in_batch * n_robots + j
   mutable std::vector<std::vector<Item>> waiting_;  // Order::Eager: per map, in the order received
   mutable std::vector<char> mark_;                  // scratch of run_reaching
+  mutable std::vector<int> near_;                   // scratch of run_reaching (Regrouped)
   mutable std::vector<Box> need_;
   // Order::Regrouped: n_maps x n_robots masks of words_ words each; per sender the union box
   // of its disks posted in this batch.
   std::size_t words_ = 0;
   mutable std::vector<std::uint64_t> masks_;
   std::vector<Box> sender_box_;
-  mutable std::vector<double> sum_;  // scratch of fuse: the summed disks
-  mutable std::vector<double> scratch_, sender_psi_;  // recomputed Psi: one disk, one sender's
-  mutable std::vector<const double*> cached_;        // per step: sender cached_j_'s Psi
+  mutable std::vector<double> sum_;  // scratch of fuse: the summed disks, on the sender's box
+  mutable std::vector<double> scratch_;  // recomputed Psi of one disk
+  // Sender cached_j_'s disks of the batch as fuse adds them (cache_sender): each disk row a
+  // run of whole chunks of kChunk cells on the sender's box (rows of cached_stride_ cells,
+  // 64-byte aligned), its Psi in the row's cells and 0 around them.
   mutable int cached_j_ = -1;
+  static constexpr int kChunk = 8;
+  struct Run {
+    long at;     // first cell in the box (row-major, cached_stride_ per row)
+    long value;  // first value in padded_data_
+    long n;      // chunks
+  };
+  static double* aligned_chunks(std::vector<double>& v, std::size_t n);
+  mutable std::vector<Run> runs_;               // disk after disk, rows in order
+  mutable std::vector<std::size_t> runs_of_;    // disk of step t: runs_of_[t] .. runs_of_[t + 1]
+  mutable std::vector<double> padded_;          // storage of padded_data_
+  mutable double* padded_data_ = nullptr;
+  mutable Box cached_box_;
+  mutable long cached_stride_ = 0;
 };
 
 }  // namespace commfield

@@ -63,7 +63,17 @@ class LinkModel {
   /// @brief The obstacles the links see (null: free space).
   const Obstacles* obstacles() const { return obstacles_.get(); }
   /// @brief Whether robots a and b are linked (a == b: always).
-  bool linked(int a, int b) const { return links_[index(a, b)] != 0; }
+  bool linked(int a, int b) const {
+    return (links_[row(a) + static_cast<std::size_t>(b) / 64] >> (b % 64)) & 1U;
+  }
+  /// @brief fn(b) for every robot b linked to a (a itself included), b in increasing order.
+  template <class Fn>
+  void for_each_linked(int a, Fn&& fn) const {
+    const std::uint64_t* w = links_.data() + row(a);
+    for (std::size_t k = 0; k < words_; ++k)
+      for (std::uint64_t bits = w[k]; bits != 0; bits &= bits - 1)
+        fn(static_cast<int>(k * 64) + __builtin_ctzll(bits));
+  }
   int n_robots() const { return n_; }
   const LinkConfig& config() const { return cfg_; }
 
@@ -71,8 +81,11 @@ class LinkModel {
   bool pair_linked(const Points& positions, int a, int b, Rng& rng) const;
   // A fading pair whose draw is the standard normal z, by the exact gain.
   bool fading_linked(const Points& positions, int a, int b, double z) const;
-  std::size_t index(int a, int b) const {
-    return static_cast<std::size_t>(a) * static_cast<std::size_t>(n_) + static_cast<std::size_t>(b);
+  std::size_t row(int a) const { return static_cast<std::size_t>(a) * words_; }
+  void set(int a, int b, bool on) {
+    std::uint64_t& w = links_[row(a) + static_cast<std::size_t>(b) / 64];
+    const std::uint64_t bit = std::uint64_t{1} << (b % 64);
+    w = on ? (w | bit) : (w & ~bit);
   }
 
   LinkConfig cfg_;
@@ -80,10 +93,11 @@ class LinkModel {
   int n_;
   std::shared_ptr<const Obstacles> obstacles_;
   Radio radio_;
-  std::vector<std::uint8_t> links_;  // row-major N x N
+  std::size_t words_;                 // per row: ceil(N / 64)
+  std::vector<std::uint64_t> links_;  // row-major N x N bits, a row of words_ words per robot
   std::vector<double> normals_;      // fading: scratch of draw(), one normal per pair
   std::vector<double> xs_, ys_;      // fading: scratch of draw(), the positions
-  std::vector<double> over_, margin_, log_;  // fading: scratch of draw(), one row of pairs
+  std::vector<std::int32_t> code_;   // fading: scratch of draw(), one row of pairs
 };
 
 }  // namespace commfield
