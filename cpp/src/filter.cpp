@@ -515,11 +515,13 @@ void LocalAssessments::fuse(const Group& grp) const {
     // then added to the map over the group's box (x + 0 = x where no disk reached).
     const Box& u = grp.box;
     const long stride = cached_stride_;
-    const std::size_t need = static_cast<std::size_t>(b.i1 - b.i0 + 1) * static_cast<std::size_t>(stride);
+    const std::size_t need =
+        static_cast<std::size_t>(b.i1 - b.i0 + 1) * static_cast<std::size_t>(stride);
     double* S = aligned_chunks(sum_, need);
     const long q0 = (u.j0 - b.j0) / kChunk, q1 = (u.j1 - b.j0) / kChunk;
     for (int i = u.i0; i <= u.i1; ++i)
-      std::fill_n(S + static_cast<long>(i - b.i0) * stride + q0 * kChunk, (q1 - q0 + 1) * kChunk, 0.0);
+      std::fill_n(S + static_cast<long>(i - b.i0) * stride + q0 * kChunk, (q1 - q0 + 1) * kChunk,
+                  0.0);
     for_each_bit(bits, words_, [&](int t) {
       const double dt = stamp(t).dt;
       const std::size_t end = runs_of_[static_cast<std::size_t>(t) + 1];

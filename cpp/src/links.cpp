@@ -145,8 +145,8 @@ void LinkModel::draw(const Points& pos, Rng& rng) {
         const double margin = m0 + 1e-7 * (tn * std::fabs(l) + std::fabs(fade));
         // Bits 0-1, the side: 0 below the threshold, 1 too near it to say, 2 above it;
         // bit 2: below 1 mm.
-        C[b] = static_cast<std::int32_t>(over >= -margin) + static_cast<std::int32_t>(over > margin) +
-               (l < -2.99 ? 4 : 0);
+        C[b] = static_cast<std::int32_t>(over >= -margin) +
+               static_cast<std::int32_t>(over > margin) + (l < -2.99 ? 4 : 0);
       }
       std::uint64_t* row_a = links_.data() + row(a);
       const std::size_t col_a = static_cast<std::size_t>(a) / 64;

@@ -468,7 +468,9 @@ TEST(LocalAssessments, RegroupedSumsAreTheStraightforwardOnesBitForBit) {
   auto box_of = [](const Disk& d) {
     Box b{1 << 30, -1, 1 << 30, -1};
     for (const DiskRow& r : d.rows())
-      if (r.j1 > r.j0) b = {std::min(b[0], r.i), std::max(b[1], r.i), std::min(b[2], r.j0), std::max(b[3], r.j1 - 1)};
+      if (r.j1 > r.j0)
+        b = {std::min(b[0], r.i), std::max(b[1], r.i), std::min(b[2], r.j0),
+             std::max(b[3], r.j1 - 1)};
     return b;
   };
   auto meets = [](const Box& a, const Box& b) {
@@ -482,7 +484,8 @@ TEST(LocalAssessments, RegroupedSumsAreTheStraightforwardOnesBitForBit) {
     for (const int batch : {5, 64}) {
       const int n = 6;
       LocalAssessments team(g, P0, n, n, batch, LocalAssessments::Order::Regrouped);
-      std::vector<GridMap> want(static_cast<std::size_t>(n), GridMap::Constant(g.nx(), g.ny(), 1.0 / P0));
+      std::vector<GridMap> want(static_cast<std::size_t>(n),
+                                GridMap::Constant(g.nx(), g.ny(), 1.0 / P0));
       std::vector<std::vector<std::vector<Wait>>> waiting(
           static_cast<std::size_t>(n), std::vector<std::vector<Wait>>(static_cast<std::size_t>(n)));
       std::vector<Disk> disks(static_cast<std::size_t>(n), Disk(g, s));
@@ -492,7 +495,8 @@ TEST(LocalAssessments, RegroupedSumsAreTheStraightforwardOnesBitForBit) {
       auto add_disk = [&](GridMap& I, const Wait& w) {
         long off = 0;
         for (const DiskRow& r : w.rows)
-          for (int j = r.j0; j < r.j1; ++j) I(r.i, j) += w.psi[static_cast<std::size_t>(off++)] * dt;
+          for (int j = r.j0; j < r.j1; ++j)
+            I(r.i, j) += w.psi[static_cast<std::size_t>(off++)] * dt;
       };
       auto add_all = [&](int m) {  // a whole-map read, or the end of a batch
         for (int j = 0; j < n; ++j) {
@@ -501,7 +505,8 @@ TEST(LocalAssessments, RegroupedSumsAreTheStraightforwardOnesBitForBit) {
           Box u = ws[0].box;
           long cells = 0;
           for (const Wait& w : ws) {
-            u = {std::min(u[0], w.box[0]), std::max(u[1], w.box[1]), std::min(u[2], w.box[2]), std::max(u[3], w.box[3])};
+            u = {std::min(u[0], w.box[0]), std::max(u[1], w.box[1]), std::min(u[2], w.box[2]),
+                 std::max(u[3], w.box[3])};
             cells += w.cells;
           }
           const long area = static_cast<long>(u[1] - u[0] + 1) * (u[3] - u[2] + 1);
@@ -537,7 +542,8 @@ TEST(LocalAssessments, RegroupedSumsAreTheStraightforwardOnesBitForBit) {
                   const Disk& d = disks[k];
                   waiting[static_cast<std::size_t>(l)][static_cast<std::size_t>(k)].push_back(
                       {step, std::vector<DiskRow>(d.rows().begin(), d.rows().end()),
-                       std::vector<double>(d.psi(), d.psi() + d.n_cells()), box_of(d), d.n_cells()});
+                       std::vector<double>(d.psi(), d.psi() + d.n_cells()), box_of(d),
+                       d.n_cells()});
                 }
               }
           }
@@ -545,7 +551,8 @@ TEST(LocalAssessments, RegroupedSumsAreTheStraightforwardOnesBitForBit) {
         for (int l = 0; l < n; ++l) {
           if (rng.uniform() < 0.05) {  // a whole map
             add_all(l);
-            ASSERT_TRUE(team.information(l).cwiseEqual(want[static_cast<std::size_t>(l)]).all()) << step;
+            ASSERT_TRUE(team.information(l).cwiseEqual(want[static_cast<std::size_t>(l)]).all())
+                << step;
             continue;
           }
           // The robot's own disk: the waiting disks that reach it, sender by sender.

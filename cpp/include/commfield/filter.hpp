@@ -117,7 +117,10 @@ class LocalAssessment {
 /// at the senders whose disks of the batch come near the region (one box per sender). A
 /// posted quartic disk without occlusion is kept as its rows and centre, its Psi recomputed
 /// with Disk::place's expressions (the same values bit for bit) once per sender when the
-/// batch is added, and per disk when a read needs it.
+/// batch is added, and per disk when a read needs it. When the batch is added, a sender's
+/// disks are laid out once on its box as whole aligned chunks of 8 cells (Psi in a disk's
+/// cells, 0 around them) and each of its groups is summed chunk by chunk: adding 0 dt leaves
+/// a sum as it was, so every cell takes the same additions in the same order as row by row.
 ///
 /// receive() takes each posted disk at most once per map, and every map takes a posted disk
 /// with the same dt (the first receive's); anything else throws std::logic_error.
