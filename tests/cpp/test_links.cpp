@@ -23,6 +23,17 @@ LinkConfig config(const char* kind) {
   return c;
 }
 
+// A fading link with gain K - 10 n log10(d) = 60 - 20 log10(d) dB, shadowing sigma, and a
+// threshold.
+LinkConfig fading_config(double sigma, double threshold) {
+  LinkConfig c = config("fading");
+  c.K = 60.0;
+  c.n = 2.0;
+  c.sigma = sigma;
+  c.threshold = threshold;
+  return c;
+}
+
 // Robots on a line at x = 0, 6, 25 and 31 m.
 Points line() {
   Points p(4, 2);
@@ -97,11 +108,7 @@ TEST(LinkModel, DiskLinksWithinTheRadius) {
 }
 
 TEST(LinkModel, FadingDrawsOneNormalPerPairInOrder) {
-  LinkConfig c = config("fading");
-  c.K = 60.0;
-  c.n = 2.0;
-  c.sigma = 5.0;
-  c.threshold = 40.0;  // the mean gain reaches it at 10 m
+  LinkConfig c = fading_config(5.0, 40.0);  // the mean gain reaches it at 10 m
   LinkModel fading(c, 4);
   Rng rng(42), ref(42);
   const Points p = line();
@@ -164,11 +171,7 @@ TEST(LinkModel, AmongObstaclesADiskLinkNeedsLineOfSight) {
 }
 
 TEST(LinkModel, AmongObstaclesAFadingLinkLosesTheDiffractionLoss) {
-  LinkConfig c = config("fading");
-  c.K = 60.0;
-  c.n = 2.0;
-  c.sigma = 4.0;
-  c.threshold = 30.0;
+  const LinkConfig c = fading_config(4.0, 30.0);
   const std::shared_ptr<const Obstacles> obs = wall();
   const Radio radio{};
   LinkModel free_space(c, 4), walls(c, 4);
@@ -224,11 +227,7 @@ TEST(LinkModel, SetObstaclesChecksItsArguments) {
 // pairs in order, bit for bit (the draw decides most pairs with a cheaper log10 first).
 TEST(LinkModel, FadingLinksEqualTheStraightforwardGainEverywhere) {
   for (const double sigma : {4.0, 0.0}) {
-    LinkConfig c = config("fading");
-    c.K = 60.0;
-    c.n = 2.0;
-    c.sigma = sigma;
-    c.threshold = 25.0;  // the mean gain reaches it at 10^(35/20) m
+    const LinkConfig c = fading_config(sigma, 25.0);  // the mean gain reaches it at 10^(35/20) m
     const int n = 40;
     LinkModel fading(c, n);
     Rng rng(7), ref(7), where(8);
@@ -265,11 +264,7 @@ TEST(LinkModel, FadingLinksEqualTheStraightforwardGainEverywhere) {
 // the straightforward gain's links, for_each_linked() each linked robot once, in order (the
 // robot itself among them), the kernel's shared observations read them so.
 TEST(LinkModel, ManyRobotsListTheirLinksInOrder) {
-  LinkConfig c = config("fading");
-  c.K = 60.0;
-  c.n = 2.0;
-  c.sigma = 4.0;
-  c.threshold = 25.0;
+  const LinkConfig c = fading_config(4.0, 25.0);
   for (const int n : {64, 65, 130}) {
     LinkModel fading(c, n);
     Rng rng(11), ref(11), where(12);
