@@ -48,14 +48,32 @@ Traces gradient_traces(const Matrix& s, const Matrix& r, const Matrix& d, const 
 // strict upper triangle zero) when `lower_only`: all that the Cholesky factorisation and the
 // gradient's sums read, at half the exponentials.
 Matrix correlation(const Matrix& d, double beta, bool lower_only) {
-  if (!lower_only) return (-d.array() / beta).exp().matrix();
   const Eigen::Index m = d.rows();
+  if (!lower_only && m < lapack::kSerialSize) return (-d.array() / beta).exp().matrix();
   Matrix r(m, m);
+#pragma omp parallel for schedule(static) if (m >= lapack::kSerialSize)
   for (Eigen::Index j = 0; j < m; ++j) {
-    r.col(j).head(j).setZero();
-    r.col(j).tail(m - j) = (-d.col(j).tail(m - j).array() / beta).exp();
+    const Eigen::Index top = lower_only ? j : 0;
+    r.col(j).head(top).setZero();
+    r.col(j).tail(m - top) = (-d.col(j).tail(m - top).array() / beta).exp();
   }
   return r;
+}
+
+// The lower triangle copied onto the strict upper one, in tiles (a transposed copy is
+// cache-bound), in parallel for large matrices.
+void mirror_lower(Matrix& a) {
+  const Eigen::Index m = a.rows(), t = 64;
+#pragma omp parallel for schedule(dynamic) if (m >= lapack::kSerialSize)
+  for (Eigen::Index j0 = 0; j0 < m; j0 += t) {
+    const Eigen::Index nj = std::min(t, m - j0);
+    for (Eigen::Index i0 = j0; i0 < m; i0 += t) {  // the tile (i0, j0) below the diagonal
+      const Eigen::Index ni = std::min(t, m - i0);
+      for (Eigen::Index jj = 0; jj < nj; ++jj)
+        for (Eigen::Index ii = 0; ii < ni; ++ii)
+          if (i0 + ii > j0 + jj) a(j0 + jj, i0 + ii) = a(i0 + ii, j0 + jj);
+    }
+  }
 }
 }  // namespace
 
@@ -345,31 +363,58 @@ void Likelihood::information_from(const Matrix& r, Matrix& s,
   const Matrix g = s.triangularView<Eigen::Lower>().transpose().solve(
       Matrix(s.triangularView<Eigen::Lower>().solve(gamma_)));  // U^{-1} Gamma
   lapack::inverse_from_cholesky_lower(s);
-  s.triangularView<Eigen::StrictlyUpper>() = s.transpose();  // S = U^{-1}, full
+  mirror_lower(s);  // S = U^{-1}, full
   // U_k = dU/d(zeta2, beta, omega2) = R, zeta2 R o D / beta^2, I. U^{-1} R = (I - w S) / z
   // needs no product; only W_b = S U_b does.
-  const Matrix rd = r.cwiseProduct(dist_);  // R o D
-  const Matrix ub = (z / (b * b)) * rd;
-  const Matrix wb = s * ub;
+  const double ubs = z / (b * b);  // U_b = ubs R o D
+  Matrix rd(m, m);                  // R o D
+#pragma omp parallel for schedule(static) if (m >= lapack::kSerialSize)
+  for (Eigen::Index j = 0; j < m; ++j) rd.col(j) = r.col(j).cwiseProduct(dist_.col(j));
+  Matrix wb(m, m);
+  wb.noalias() = ubs * (s * rd);
   Eigen::Matrix<double, Eigen::Dynamic, 3> v(m, 3);  // U_k alpha
   v.col(0).noalias() = r * alpha;
-  v.col(1).noalias() = ub * alpha;
+  v.col(1).noalias() = ubs * (rd * alpha);
   v.col(2) = alpha;
   const Eigen::Matrix3d q = v.transpose() * s * v;  // alpha^T U_k U^{-1} U_l alpha
-  const double tr_s = s.trace(), ss = s.squaredNorm(), tr_wb = wb.trace();
-  const double t_bw = wb.cwiseProduct(s).sum();  // tr(W_b S)
-  Eigen::Matrix3d tt;                            // tr(U^{-1} U_k U^{-1} U_l)
+  // The sums over all entries, one pass over the columns: ||S||^2, tr(W_b S), tr(S R o D),
+  // tr(S R o D o D), alpha^T (R o D) alpha, alpha^T (R o D o D) alpha and tr(W_b W_b) (its
+  // transposed factor read in tiles).
+  double ss = 0, t_bw = 0, c_rd = 0, c_rdd = 0, a_rd = 0, a_rdd = 0, t_bb = 0;
+  const Eigen::Index tile = 64;
+#pragma omp parallel for reduction(+ : ss, t_bw, c_rd, c_rdd, a_rd, a_rdd, t_bb) \
+    schedule(dynamic) if (m >= lapack::kSerialSize)
+  for (Eigen::Index j0 = 0; j0 < m; j0 += tile) {
+    const Eigen::Index nj = std::min(tile, m - j0);
+    for (Eigen::Index j = j0; j < j0 + nj; ++j) {
+      const auto sj = s.col(j);
+      const auto rdj = rd.col(j);
+      const auto dj = dist_.col(j);
+      ss += sj.squaredNorm();
+      t_bw += wb.col(j).dot(sj);
+      c_rd += sj.dot(rdj);
+      const double rdd_s = (sj.array() * rdj.array() * dj.array()).sum();
+      c_rdd += rdd_s;
+      a_rd += alpha(j) * alpha.dot(rdj);
+      a_rdd += alpha(j) * (alpha.array() * rdj.array() * dj.array()).sum();
+    }
+    for (Eigen::Index i0 = 0; i0 < m; i0 += tile) {
+      const Eigen::Index ni = std::min(tile, m - i0);
+      t_bb += wb.block(i0, j0, ni, nj)
+                  .cwiseProduct(wb.block(j0, i0, nj, ni).transpose())
+                  .sum();
+    }
+  }
+  const double tr_s = s.trace(), tr_wb = wb.trace();
+  Eigen::Matrix3d tt;  // tr(U^{-1} U_k U^{-1} U_l)
   tt(0, 0) = (static_cast<double>(m) - 2.0 * w * tr_s + w * w * ss) / (z * z);
   tt(0, 1) = (tr_wb - w * t_bw) / z;
   tt(0, 2) = (tr_s - w * ss) / z;
-  tt(1, 1) = wb.cwiseProduct(wb.transpose()).sum();
+  tt(1, 1) = t_bb;
   tt(1, 2) = t_bw;
   tt(2, 2) = ss;
   // Second derivatives of U: U_zb = R o D / beta^2, U_bb = zeta2 (R o D o D / beta^4 -
   // 2 R o D / beta^3); the others vanish. a: alpha^T U_kl alpha, c: tr(U^{-1} U_kl).
-  const double a_rd = alpha.dot(rd * alpha), c_rd = s.cwiseProduct(rd).sum();
-  const double a_rdd = alpha.dot(rd.cwiseProduct(dist_) * alpha);
-  const double c_rdd = s.cwiseProduct(rd.cwiseProduct(dist_)).sum();
   Eigen::Matrix3d u2 = Eigen::Matrix3d::Zero();  // 0.5 (a - c)
   u2(0, 1) = u2(1, 0) = 0.5 * (a_rd - c_rd) / (b * b);
   u2(1, 1) = 0.5 * z * ((a_rdd - c_rdd) / (b * b * b * b) - 2.0 * (a_rd - c_rd) / (b * b * b));

@@ -226,3 +226,40 @@ def test_concentrated_information_is_observed_information_there(lik):
 def test_concentrated_rejects_a_bad_order(lik):
     with pytest.raises(ValueError, match="order must be 0, 1 or 2, got 3"):
         lik.concentrated(np.zeros(2), 3)
+
+
+@pytest.mark.parametrize("m", [499, 500, 1100])
+def test_information_on_either_side_of_the_threaded_path(m):
+    """At and above 500 samples the exponentials, the inverse (dpotri instead of the
+    recursive one) and the information's sums run on OpenMP threads (above 1 000 the
+    gradient's too): the observed information still equals central differences of the
+    analytic gradient, and the concentrated Hessian those of its gradient."""
+    grid = cf.Grid(size=(100.0, 100.0), cell=1.0)
+    p = cf.ChannelParams(K_PL=60.0, n_PL=2.0, zeta2=20.0, beta=15.0, omega2=1.0)
+    X, y = cf.simulate_channel(grid, p, base=(10.0, 10.0), base_height=0.5, seed=5).sample(
+        n=m, seed=6
+    )
+    lik = _core.Likelihood(X, y, _core.Base(10.0, 10.0, 0.5))
+    x = np.array([61.0, 2.1, 18.0, 12.0, 1.3])
+    info = lik.observed_information(_core.ChannelParams(*x))
+    fd = np.empty((5, 5))
+    for k in range(5):
+        h = 1e-5 * max(abs(x[k]), 1.0)
+        up, dn = x.copy(), x.copy()
+        up[k] += h
+        dn[k] -= h
+        fd[:, k] = -(lik.full(_core.ChannelParams(*up))[1] - lik.full(_core.ChannelParams(*dn))[1])
+        fd[:, k] /= 2 * h
+    np.testing.assert_allclose(info, fd, rtol=1e-5, atol=1e-6 * np.abs(info).max())
+    eta = np.log([12.0, 0.07])
+    c2 = lik.concentrated(eta, 2)
+    fd_h = np.empty((2, 2))
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = 1e-5
+        fd_h[:, k] = (
+            lik.concentrated(eta + e, 1)["gradient"] - lik.concentrated(eta - e, 1)["gradient"]
+        ) / 2e-5
+    np.testing.assert_allclose(
+        c2["hessian"], fd_h, rtol=1e-5, atol=1e-6 * np.abs(c2["hessian"]).max()
+    )
