@@ -388,10 +388,13 @@ void LocalAssessments::run_reaching(int m, const Box& region) const {
     // The senders whose disks of the batch come near the region (no branch per sender),
     // then their waiting disks that reach it.
     near_.resize(static_cast<std::size_t>(n_robots_));
+    int* near = near_.data();
+    const Box* boxes = sender_box_.data();
+    const Box r = region;  // a copy: the stores to near_ cannot change it
     int n_near = 0;
     for (int j = 0; j < n_robots_; ++j) {
-      near_[static_cast<std::size_t>(n_near)] = j;
-      n_near += sender_box_[static_cast<std::size_t>(j)].meets(region) ? 1 : 0;
+      near[n_near] = j;
+      n_near += boxes[j].meets(r) ? 1 : 0;
     }
     for (int k = 0; k < n_near; ++k) {
       const int j = near_[static_cast<std::size_t>(k)];
@@ -588,7 +591,8 @@ void LocalAssessments::fuse_all() const {
 
 double* LocalAssessments::aligned_chunks(std::vector<double>& v, std::size_t n) {
   // Room for n values from a 64-byte boundary (a chunk of 8 doubles per cache line).
-  if (v.size() < n + kChunk) v.resize(n + kChunk);
+  constexpr std::size_t kLine = 64 / sizeof(double);  // at most kLine - 1 values skipped
+  if (v.size() < n + kLine) v.resize(n + kLine);
   const auto a = reinterpret_cast<std::uintptr_t>(v.data());
   return v.data() + ((64 - a % 64) % 64) / sizeof(double);
 }

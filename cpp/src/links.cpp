@@ -40,7 +40,12 @@ inline double approx_log10(double x) {
   // these vectorises.
   std::uint64_t bits;
   std::memcpy(&bits, &x, sizeof bits);
-  const double e = static_cast<double>(static_cast<std::int64_t>(bits >> 52) - 1023);
+  // The exponent field k as a double without an integer conversion (AVX2 has none for 64-bit
+  // lanes): the double 2^52 + k, exactly, less 2^52.
+  const std::uint64_t k = (bits >> 52) | 0x4330000000000000ULL;
+  double e;
+  std::memcpy(&e, &k, sizeof e);
+  e = (e - 0x1.0p52) - 1023.0;
   bits = (bits & 0x000FFFFFFFFFFFFFULL) | 0x3FF0000000000000ULL;
   double m;
   std::memcpy(&m, &bits, sizeof m);
