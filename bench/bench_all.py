@@ -419,7 +419,7 @@ def mission_rows(quick: bool) -> list[Row]:
     counts = [1, 8, 32] if quick else [1, 8, 32, 128]
     per: dict[int, list[float]] = {r: [] for r in counts}
     log(f"mission kernel, fading links, 1000², R = {counts}")
-    for rep in range(1 if quick else 3):
+    for rep in range(1 if quick else 5):  # the 8-robot runs are short: more repeats
         for r in counts:
             m = time_mission_kernel.make_mission(1000, r, steps, seed=rep, link="fading")
             # CPU time of the process (steadier than wall time on a shared machine).
