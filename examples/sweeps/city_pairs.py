@@ -5,6 +5,8 @@ obstacle-aware against plain learning on the time connected in mode 1.
     python examples/sweeps/city_pairs.py out/city-comparison
     python examples/sweeps/city_pairs.py out/city-comparison out/city-rho   # + city-rho.toml
     python examples/sweeps/city_pairs.py --select out/city-rho-select      # the preset's rho
+    python examples/sweeps/city_pairs.py --select out/city-learning-select # its learning
+    python examples/sweeps/city_pairs.py --replication out/city-replication # 60 new seeds
 
 Prints a Markdown table. For each learning variant (``learning.obstacle_aware``) and each
 metric: the share of the 20 paired realisations (same seed) on which aware is better than
@@ -16,7 +18,9 @@ after an early end). Then the aware planner with obstacle-aware learning against
 learning, paired by seed, and the robot positions inside obstacles over every recorded step.
 With a second directory (the sweep of ``city-rho.toml``: aware with other rho on the same
 realisations), also aware at each of those rho against oblivious (obstacle-aware learning).
-``--select`` prints instead the validation table behind the city preset's rho = 10.
+``--select`` prints instead a validation table behind the city preset (its rho, from
+city-rho-select.toml, or its channel learning, from city-learning-select.toml), and
+``--replication`` the main rows on the 60 new realisations of city-replication.toml.
 """
 
 from __future__ import annotations
@@ -89,36 +93,82 @@ def _rho_rows(df: Any, rho_out: str) -> list[str]:
     return rows
 
 
+SELECT_AXES = ("controller.rho", "learning.channel_learning")
+
+
 def select(out: str) -> int:
-    """The table behind the city preset's rho (the sweep of city-rho-select.toml): for each
-    rho, aware's mean Pi(T)/|W_free| and time connected, and its paired comparison with
-    oblivious; the last line names the rho with the lowest mean Pi(T)/|W_free|."""
+    """The table behind a city preset's choice (the sweep of city-rho-select.toml: rho; of
+    city-learning-select.toml: the channel learning): for each value of the sweep's axis,
+    aware's mean Pi(T)/|W_free| and time connected, and its paired comparison with oblivious
+    (the oblivious run of the same value); the last line names the value with the lowest mean
+    Pi(T)/|W_free| of aware."""
     df = load_results(out).to_pandas()
-    obl = df[(df["strategy"] == "oblivious")].drop_duplicates("seed")
-    o = obl.set_index("seed")
+    axis = next(a for a in SELECT_AXES if a in df.columns and df[a].nunique() > 1)
+    label = {"controller.rho": "rho", "learning.channel_learning": "learning"}[axis]
     lines = [
-        "| rho | Pi(T)/\\|W_free\\| of aware | time connected | "
+        f"| {label} | Pi(T)/\\|W_free\\| of aware | time connected | "
         "pairs aware better than oblivious | mean oblivious - aware ± 95 % CI | Wilcoxon p |",
         "|---|---|---|---|---|---|",
     ]
-    means: dict[float, float] = {}
-    for rho in sorted(df["controller.rho"].unique()):
-        a, oa = _by_seed(df[(df["strategy"] == "aware") & (df["controller.rho"] == rho)], obl)
+    means: dict[Any, float] = {}
+    obl_all = df[df["strategy"] == "oblivious"]
+    for value in sorted(df[axis].unique()):
+        obl = obl_all[obl_all[axis] == value].drop_duplicates("seed")
+        a, oa = _by_seed(df[(df["strategy"] == "aware") & (df[axis] == value)], obl)
         va, vo = a["mean_P_free_T"].to_numpy(), oa["mean_P_free_T"].to_numpy()
-        means[float(rho)] = float(va.mean())
+        means[value] = float(va.mean())
         n, mean, ci = mean_ci(vo - va)
         _, p_w = paired_tests(vo - va)
         conn = float(a["connected_share.mean"].mean())
+        shown = f"{value:g}" if isinstance(value, float) else str(value)
         lines.append(
-            f"| {rho:g} | {va.mean():.4f} | {conn:.3f} | {int(np.sum(va < vo))}/{n} "
+            f"| {shown} | {va.mean():.4f} | {conn:.3f} | {int(np.sum(va < vo))}/{n} "
             f"| {mean:+.4f} ± {ci:.4f} | {p_w:.2g} |"
         )
-    conn_o = float(o["connected_share.mean"].mean())
+    o = obl_all.drop_duplicates("seed").set_index("seed")
     print("\n".join(lines))
     print(
-        f"\noblivious: Pi(T)/|W_free| {o['mean_P_free_T'].mean():.4f}, time connected {conn_o:.3f}"
+        f"\noblivious: Pi(T)/|W_free| {o['mean_P_free_T'].mean():.4f}, "
+        f"time connected {o['connected_share.mean'].mean():.3f}"
     )
-    print(f"lowest mean Pi(T)/|W_free| of aware: rho = {min(means, key=means.__getitem__):g}")
+    best = min(means, key=means.__getitem__)
+    print(
+        f"lowest mean Pi(T)/|W_free| of aware: {label} = "
+        + (f"{best:g}" if isinstance(best, float) else str(best))
+    )
+    return 0
+
+
+def replication(out: str) -> int:
+    """Aware against oblivious on the realisations of city-replication.toml (the preset's
+    learning only), paired by seed: the main rows of the comparison table."""
+    df = load_results(out).to_pandas()
+    a, o = _by_seed(df[df["strategy"] == "aware"], df[df["strategy"] == "oblivious"])
+    va, vo = a["mean_P_free_T"].to_numpy(), o["mean_P_free_T"].to_numpy()
+    ca, co = a["connected_share.mean"].to_numpy(), o["connected_share.mean"].to_numpy()
+    lines = [
+        "| comparison | pairs better | mean difference ± 95 % CI | Wilcoxon p |",
+        "|---|---|---|---|",
+        _row("Pi(T)/\\|W_free\\|, oblivious - aware", vo - va, va < vo),
+        _row(
+            "mean of Pi(t)/\\|W_free\\| over [0, T], oblivious - aware",
+            o["mean_P_free_avg"].to_numpy() - a["mean_P_free_avg"].to_numpy(),
+            a["mean_P_free_avg"].to_numpy() < o["mean_P_free_avg"].to_numpy(),
+        ),
+        _row("time connected, aware - oblivious", ca - co, ca > co),
+    ]
+    for name, v in (
+        ("Pi(T)/\\|W_free\\|, aware", va),
+        ("Pi(T)/\\|W_free\\|, oblivious", vo),
+        ("mode-1 time connected, aware", a["connected_share_mode1.mean"].to_numpy()),
+    ):
+        _, mean, ci = mean_ci(v)
+        lines.append(f"| {name} | | {mean:.4f} ± {ci:.4f} | |")
+    inside = int(df["positions_in_obstacles"].sum())
+    print("\n".join(lines))
+    print(
+        f"\nrobot positions inside obstacles over every recorded step of {len(df)} runs: {inside}"
+    )
     return 0
 
 
@@ -171,6 +221,8 @@ def main(out: str, rho_out: str | None = None) -> int:
 
 
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--replication"]:
+        sys.exit(replication(sys.argv[2] if len(sys.argv) > 2 else "out/city-replication"))
     if sys.argv[1:2] == ["--select"]:
         sys.exit(select(sys.argv[2] if len(sys.argv) > 2 else "out/city-rho-select"))
     sys.exit(main(*(sys.argv[1:3] or ["out/city-comparison"])))

@@ -783,3 +783,24 @@ def test_city_comparison_sweep_file():
     assert {r.scenario.learning.obstacle_aware for r in spec.runs} == {True, False}
     # Start cells drawn per realisation, near the base (commfield.world.start_positions).
     assert {r.scenario.robots.start_draw for r in spec.runs} == {"random"}
+
+
+def test_every_shipped_sweep_file_parses():
+    """Each examples/sweeps/*.toml loads; the city validation and replication sweeps vary what
+    their comments say, on seeds of their own (not the test sweep's root seed)."""
+    from commfield.sweep import load_sweep
+
+    root = Path(__file__).resolve().parents[2] / "examples" / "sweeps"
+    specs = {p.stem: load_sweep(p) for p in sorted(root.glob("*.toml"))}
+    assert {"city-comparison", "city-learning-select", "city-replication"} <= set(specs)
+    learning = specs["city-learning-select"]
+    assert len(learning.runs) == 20 * 2 * 2
+    assert {r.scenario.learning.channel_learning for r in learning.runs} == {"initial", "online"}
+    replication = specs["city-replication"]
+    assert len(replication.runs) == 60 * 2
+    assert {r.strategy for r in replication.runs} == {"aware", "oblivious"}
+    city = Scenario.city()
+    assert all(r.scenario.controller == city.controller for r in replication.runs)
+    seeds = {name: {r.seed for r in spec.runs} for name, spec in specs.items()}
+    assert not seeds["city-replication"] & seeds["city-comparison"]
+    assert not seeds["city-learning-select"] & seeds["city-comparison"]
