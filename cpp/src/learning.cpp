@@ -227,11 +227,14 @@ using ConcentratedRun = detail::BoxMaximumN<2>;
 // Short loose L-BFGS runs in eta = (ln beta, ln r) of the likelihood with zeta2 profiled
 // out (Likelihood::concentrated), one per start, on `explore`, in parallel: each only has to
 // find its basin (Newton's method polishes the best).
+// With `warm_first`, the first start is a warm start (MleOptions::start): the caller's
+// estimate of the optimum, taken as its own basin's point without a search (one evaluation),
+// for Newton's method to polish.
 std::vector<ConcentratedRun> explore_concentrated(const Likelihood& explore,
                                                   const std::vector<Eigen::Vector3d>& starts,
                                                   const Eigen::Vector2d& elo,
                                                   const Eigen::Vector2d& ehi,
-                                                  const MleOptions& opt) {
+                                                  const MleOptions& opt, bool warm_first) {
   const int ns = static_cast<int>(starts.size());
   std::vector<ConcentratedRun> runs(
       ns, {Eigen::Vector2d::Zero(), -std::numeric_limits<double>::infinity(), nlopt::FAILURE,
@@ -240,7 +243,13 @@ std::vector<ConcentratedRun> explore_concentrated(const Likelihood& explore,
 #pragma omp parallel for schedule(dynamic, 1) if (ns > 1 && explore.size() < lapack::kSerialSize)
   for (int k = 0; k < ns; ++k) {
     try {
-      const Eigen::Vector2d eta(starts[k](1), starts[k](2) - starts[k](0));
+      const Eigen::Vector2d eta =
+          Eigen::Vector2d(starts[k](1), starts[k](2) - starts[k](0)).cwiseMax(elo).cwiseMin(ehi);
+      if (k == 0 && warm_first) {
+        const double ll = explore.concentrated(eta, 0).log_likelihood;
+        runs[k] = {eta, ll, nlopt::SUCCESS, false, !std::isfinite(ll), 1};
+        continue;
+      }
       runs[k] = local_opt_concentrated(explore, eta, elo, ehi, std::min(30, opt.max_evaluations),
                                        1e-3, 1e-6);
     } catch (...) {
@@ -390,8 +399,8 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
 
   // Starting points: a warm start if given, the WLS estimate, then a spread over the box.
   std::vector<Eigen::Vector3d> starts;
-  if (opt.start.allFinite() && (opt.start.array() > 0.0).all())
-    starts.emplace_back(opt.start.array().log());
+  const bool warm = opt.start.allFinite() && (opt.start.array() > 0.0).all();
+  if (warm) starts.emplace_back(opt.start.array().log());
   if (static_cast<int>(starts.size()) < opt.n_starts) {
     try {
       const FitResult w = wls_on(lik, WlsOptions{}, false);
@@ -433,13 +442,22 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   // which runs every start.
   const auto [elo, ehi] = eta_box(llo, lhi);
   const bool screen = opt.screen_starts && starts.size() > 1;
-  const double spacing = screen ? suggest_taper_range(X, 1) : 0.0;
+  // The samples' spacing for the screen; with most samples on a shared position (repeated
+  // measurements) there is none, and every start runs, as unscreened.
+  double spacing = 0.0;
+  if (screen) {
+    try {
+      spacing = suggest_taper_range(X, 1);
+    } catch (const std::invalid_argument&) {
+      spacing = std::numeric_limits<double>::infinity();
+    }
+  }
   std::vector<ConcentratedRun> runs = explore_concentrated(
-      explore, screen ? std::vector<Eigen::Vector3d>{starts[0]} : starts, elo, ehi, opt);
+      explore, screen ? std::vector<Eigen::Vector3d>{starts[0]} : starts, elo, ehi, opt, warm);
   for (const ConcentratedRun& r : runs) evaluations += r.evaluations;
   const auto explore_the_rest = [&] {
     const std::vector<Eigen::Vector3d> rest(starts.begin() + 1, starts.end());
-    for (ConcentratedRun& r : explore_concentrated(explore, rest, elo, ehi, opt)) {
+    for (ConcentratedRun& r : explore_concentrated(explore, rest, elo, ehi, opt, false)) {
       evaluations += r.evaluations;
       runs.push_back(r);
     }

@@ -157,6 +157,26 @@ TEST(FitMle, NearSingularPairAndDuplicates) {
   EXPECT_GE(f.report.log_likelihood, lik.profiled(log_cov(truth)) - 1e-8);
 }
 
+TEST(FitMle, MostSamplesRepeatedAtTheirPositions) {
+  // A survey that measured most spots several times: the median distance to the nearest
+  // other sample is 0, so the screen has no spacing to judge by and runs every start, the
+  // same fit as unscreened.
+  std::mt19937_64 rng(45);
+  const ChannelParams truth{60.0, 2.0, 20.0, 10.0, 2.0};
+  const Points spots = uniform_points(40, rng);
+  Points X(120, 2);
+  for (int k = 0; k < 120; ++k) X.row(k) = spots.row(k % 40);
+  const Vector y = draw_samples(X, truth, rng);
+  const FitResult f = commfield::fit_mle(X, y, kBase);
+  EXPECT_TRUE(f.report.converged) << f.report.message;
+  EXPECT_NE(f.report.message.find("from 4 of 4 starts"), std::string::npos) << f.report.message;
+  MleOptions all;
+  all.screen_starts = false;
+  const FitResult g = commfield::fit_mle(X, y, kBase, all);
+  EXPECT_EQ(f.report.log_likelihood, g.report.log_likelihood);
+  EXPECT_GT(f.params.omega2, 0.0);
+}
+
 TEST(FitMle, SingleStartStillConverges) {
   const Synthetic s = synthetic_sets()[2];
   MleOptions one;
