@@ -140,7 +140,12 @@ def git_commit() -> str:
         ).stdout.strip()
 
     head = git("rev-parse", "--short=12", "HEAD") or "unknown"
-    dirty = git("status", "--porcelain", "--untracked-files=no")
+    # Changed tracked files other than the bench's own tables (a rerun overwrites them).
+    dirty = [
+        line
+        for line in git("status", "--porcelain", "--untracked-files=no").splitlines()
+        if not line[3:].startswith("bench/RESULTS")
+    ]
     return head + (" (with uncommitted changes)" if dirty else "")
 
 
