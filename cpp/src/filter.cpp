@@ -1,5 +1,7 @@
 #include "commfield/filter.hpp"
 
+#include "commfield/bits.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -373,16 +375,6 @@ void LocalAssessments::run_all(int m) const {
   w.clear();
 }
 
-namespace {
-// Calls fn(t) for each set bit t of the words, in increasing t.
-template <class Fn>
-void for_each_bit(const std::uint64_t* words, std::size_t n_words, Fn&& fn) {
-  for (std::size_t w = 0; w < n_words; ++w)
-    for (std::uint64_t b = words[w]; b != 0; b &= b - 1)
-      fn(static_cast<int>(w * 64) + __builtin_ctzll(b));
-}
-}  // namespace
-
 void LocalAssessments::run_reaching(int m, const Box& region) const {
   if (order_ == Order::Regrouped) {  // any order: just the updates that reach the region
     // The senders whose disks of the batch come near the region (no branch per sender),
@@ -397,11 +389,10 @@ void LocalAssessments::run_reaching(int m, const Box& region) const {
       n_near += boxes[j].meets(r) ? 1 : 0;
     }
     for (int k = 0; k < n_near; ++k) {
-      const int j = near_[static_cast<std::size_t>(k)];
+      const int j = near[k];
       std::uint64_t* bits = mask(m, j);
       for_each_bit(bits, words_, [&](int t) {
-        const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
-                               static_cast<std::size_t>(j)];
+        const Stamp& s = slot(t, j);
         if (!s.box.overlaps(region)) return;
         apply(m, s, s.dt, nullptr);
         bits[static_cast<std::size_t>(t) / 64] &= ~(std::uint64_t{1} << (t % 64));
@@ -443,8 +434,7 @@ LocalAssessments::Group LocalAssessments::group(int m, int j) const {
   g.m = m;
   g.j = j;
   for_each_bit(mask(m, j), words_, [&](int t) {
-    const Stamp& s = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
-                           static_cast<std::size_t>(j)];
+    const Stamp& s = slot(t, j);
     widen(g.box, s.box);
     g.cells += s.n_cells;
     ++g.n;
@@ -477,9 +467,7 @@ void LocalAssessments::prefetch(const Group& grp) const {
     return;
   }
   for_each_bit(mask(grp.m, grp.j), words_, [&](int t) {
-    const Box& b = ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
-                         static_cast<std::size_t>(grp.j)]
-                       .box;
+    const Box& b = slot(t, grp.j).box;
     rows(b.i0, b.i1, b.j0, b.j1);
   });
 }
@@ -488,10 +476,6 @@ void LocalAssessments::fuse(const Group& grp) const {
   if (grp.n == 0) return;
   const int m = grp.m, j = grp.j;
   std::uint64_t* bits = mask(m, j);
-  auto stamp = [&](int t) -> const Stamp& {
-    return ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
-                 static_cast<std::size_t>(j)];
-  };
   if (cached_j_ != j) cache_sender(j);
   const Box& b = cached_box_;
   const double* V = padded_data_;
@@ -500,7 +484,7 @@ void LocalAssessments::fuse(const Group& grp) const {
   if (!summed(grp)) {
     // Disk by disk, as add_disk_information adds them, Psi from the sender's chunks.
     for_each_bit(bits, words_, [&](int t) {
-      const Stamp& s = stamp(t);
+      const Stamp& s = slot(t, j);
       const double dt = s.dt;
       const Run* run = runs_.data() + runs_of_[static_cast<std::size_t>(t)];
       for (const DiskRow& r : s.rows) {
@@ -526,7 +510,7 @@ void LocalAssessments::fuse(const Group& grp) const {
       std::fill_n(S + static_cast<long>(i - b.i0) * stride + q0 * kChunk, (q1 - q0 + 1) * kChunk,
                   0.0);
     for_each_bit(bits, words_, [&](int t) {
-      const double dt = stamp(t).dt;
+      const double dt = slot(t, j).dt;
       const std::size_t end = runs_of_[static_cast<std::size_t>(t) + 1];
       for (std::size_t k = runs_of_[static_cast<std::size_t>(t)]; k < end; ++k) {
         const Run& r = runs_[k];
@@ -601,10 +585,6 @@ void LocalAssessments::cache_sender(int j) const {
   // The sender's disks of this batch: the stamps posted since it began (older slots are
   // stale, and no bit names them).
   const long first = step_ - step_in_batch_;
-  auto stamp = [&](int t) -> const Stamp& {
-    return ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
-                 static_cast<std::size_t>(j)];
-  };
   auto current = [&](const Stamp& s) { return s.step >= first && s.n_cells > 0; };
   // Each disk row as a run of whole chunks of kChunk cells on the sender's box (the union
   // of its disks of the batch, rows of cached_stride_ cells), Psi in the row's cells and 0
@@ -617,7 +597,7 @@ void LocalAssessments::cache_sender(int j) const {
   long values = 0;
   for (int t = 0; t < batch_; ++t) {
     runs_of_[static_cast<std::size_t>(t)] = runs_.size();
-    const Stamp& s = stamp(t);
+    const Stamp& s = slot(t, j);
     if (!current(s)) continue;
     for (const DiskRow& r : s.rows) {
       if (r.j1 <= r.j0) continue;
@@ -630,7 +610,7 @@ void LocalAssessments::cache_sender(int j) const {
   runs_of_[static_cast<std::size_t>(batch_)] = runs_.size();
   padded_data_ = aligned_chunks(padded_, static_cast<std::size_t>(values));
   for (int t = 0; t < batch_; ++t) {
-    const Stamp& s = stamp(t);
+    const Stamp& s = slot(t, j);
     if (!current(s)) continue;
     // Row by row: 0 before and after the row's cells in its chunks, its Psi in between
     // (recomputed, or the stamp's).

@@ -52,8 +52,7 @@ inline int cholesky_lower(Matrix& a) {
 /// halves: inv([A 0; B C]) = [inv(A) 0; -inv(C) B inv(A) inv(C)], the off-diagonal block
 /// by two triangular products (Level 3), unblocked below 32. For the small matrices of
 /// the likelihood's search, where OpenBLAS's dtrtri runs Level 2 code: 1.8x faster at
-/// n = 200 (one thread). Returns LAPACK's info: k > 0 when a(k-1, k-1) is zero (nothing
-/// is changed then).
+/// n = 200 (one thread). The diagonal must be nonzero (triangular_inverse_recursive checks).
 inline void triangular_inverse_halves(double* a, int n, int ld) {
   const char uplo = 'L', diag = 'N';
   if (n <= 32) {
@@ -73,6 +72,8 @@ inline void triangular_inverse_halves(double* a, int n, int ld) {
   dtrmm_(&left, &uplo, &none, &diag, &n2, &n1, &one, a22, &ld, a21, &ld);  // inv(C) (...)
 }
 
+/// triangular_inverse_halves after a check of the diagonal; returns LAPACK's info: k > 0
+/// when a(k-1, k-1) is zero (nothing is changed then).
 inline int triangular_inverse_recursive(double* a, int n, int ld) {
   for (int k = 0; k < n; ++k)
     if (a[k + static_cast<std::ptrdiff_t>(k) * ld] == 0.0) return k + 1;

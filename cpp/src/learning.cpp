@@ -261,6 +261,14 @@ std::vector<ConcentratedRun> explore_concentrated(const Likelihood& explore,
   return runs;
 }
 
+// The run with the highest log-likelihood (ties to the earlier), -1 if every one failed.
+int best_run(const std::vector<ConcentratedRun>& runs) {
+  int best = -1;
+  for (int k = 0; k < static_cast<int>(runs.size()); ++k)
+    if (!runs[k].failed && (best < 0 || runs[k].ll > runs[best].ll)) best = k;
+  return best;
+}
+
 // ln(zeta2, beta, omega2) of eta = (ln beta, ln r) and zeta2.
 Eigen::Vector3d theta_of(const Eigen::Vector2d& eta, double zeta2) {
   const double lz = std::log(zeta2);
@@ -289,10 +297,7 @@ Optimum polish_concentrated(const Likelihood& lik, const Likelihood& explore,
                             const MleOptions& opt, int& evaluations) {
   Optimum out;
   const auto [elo, ehi] = eta_box(llo, lhi);
-  const int ns = static_cast<int>(runs.size());
-  int best = -1;
-  for (int k = 0; k < ns; ++k)
-    if (!runs[k].failed && (best < 0 || runs[k].ll > runs[best].ll)) best = k;
+  const int best = best_run(runs);
   out.run = best;
   if (best < 0) return out;
   const InBox inside = [&](const Eigen::Vector2d& eta, double zeta2) {
@@ -477,10 +482,8 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
   if (screen && runs.size() == 1 && !best.failed &&
       !settled(std::exp(best.theta(1)), std::exp(best.theta(2) - best.theta(0)), spacing)) {
     explore_the_rest();
-    int top = -1;  // as polish_concentrated picks: the best run, ties to the earlier
-    for (int k = 0; k < static_cast<int>(runs.size()); ++k)
-      if (!runs[k].failed && (top < 0 || runs[k].ll > runs[top].ll)) top = k;
-    if (top != best.run) best = polish_concentrated(lik, explore, runs, llo, lhi, opt, evaluations);
+    if (best_run(runs) != best.run)
+      best = polish_concentrated(lik, explore, runs, llo, lhi, opt, evaluations);
   }
   const int n_used = static_cast<int>(runs.size());
   const bool fast = !best.failed;

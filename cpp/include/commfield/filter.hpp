@@ -189,6 +189,11 @@ class LocalAssessments {
   static Box box_of(const Disk& disk);
   static void widen(Box& b, const Box& o);
   Stamp& stamp_of(int j);  // this step's slot of robot j
+  // Robot j's slot of step t of the batch.
+  const Stamp& slot(int t, int j) const {
+    return ring_[static_cast<std::size_t>(t) * static_cast<std::size_t>(n_robots_) +
+                 static_cast<std::size_t>(j)];
+  }
   void psi_into(const Stamp& s, double* out) const;  // the stamp's Psi per cell
   // The same, each non-empty row's cells at out(row) (a double*), rows in order.
   template <class Out>

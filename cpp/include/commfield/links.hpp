@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "commfield/bits.hpp"
 #include "commfield/obstacles.hpp"
 #include "commfield/random.hpp"
 #include "commfield/types.hpp"
@@ -69,10 +70,7 @@ class LinkModel {
   /// @brief fn(b) for every robot b linked to a (a itself included), b in increasing order.
   template <class Fn>
   void for_each_linked(int a, Fn&& fn) const {
-    const std::uint64_t* w = links_.data() + row(a);
-    for (std::size_t k = 0; k < words_; ++k)
-      for (std::uint64_t bits = w[k]; bits != 0; bits &= bits - 1)
-        fn(static_cast<int>(k * 64) + __builtin_ctzll(bits));
+    for_each_bit(links_.data() + row(a), words_, fn);
   }
   int n_robots() const { return n_; }
   const LinkConfig& config() const { return cfg_; }
