@@ -413,7 +413,11 @@ void register_mission(py::module_& m) {
       .def("ended_early", &Mission::ended_early,
            "Whether the mission ended before n_steps (stop_when_done)")
       .def("blocked", &Mission::blocked, py::arg("i"), py::arg("j"),
-           "Whether cell (i, j) is blocked (False without obstacles)");
+           "Whether cell (i, j) is blocked (False without obstacles)")
+      .def("senses", &Mission::senses, py::arg("k"), py::arg("x"), py::arg("y"),
+           "Whether robot k, where it stands, senses the cell holding (x, y): Psi > 0 there "
+           "(its centre strictly within dmax and, with obstacles and sensing.occlusion, in "
+           "view)");
 
   m.def(
       "find_destination",

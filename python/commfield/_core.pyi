@@ -968,6 +968,10 @@ class Mission:
         """
         Fusion-center estimate, (nx, ny)
         """
+    def senses(self, k: typing.SupportsInt | typing.SupportsIndex, x: typing.SupportsFloat | typing.SupportsIndex, y: typing.SupportsFloat | typing.SupportsIndex) -> bool:
+        """
+        Whether robot k, where it stands, senses the cell holding (x, y): Psi > 0 there (its centre strictly within dmax and, with obstacles and sensing.occlusion, in view)
+        """
     def set_connectivity(self, lambda_bar: typing.Any, grad_x: typing.Any, grad_y: typing.Any, robot: typing.SupportsInt | typing.SupportsIndex | None = None) -> None:
         """
         The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every robot (robot=None) or for one robot's own model: the destination search (Eq. 12) reads it, and the controller (Eq. 9) interpolates it at the robot's position (this call undoes set_connectivity_model for those robots)

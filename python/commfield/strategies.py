@@ -192,7 +192,9 @@ class CommunicationAware(Strategy):
 
     Mode 1 runs until the kernel reports ``"stalled"`` (||f|| < eps1). Then q* of
     Eq. (12) is found over U_l (cells with P_l > Pbar): none left -> mode 0; q* closer
-    than ``wait_distance`` -> mode 3; otherwise mode 2 towards q*.
+    than ``wait_distance`` and sensed from where the robot stands (``Mission.senses``:
+    waiting lowers P_l there) -> mode 3; otherwise mode 2 towards q* (also a close q* out
+    of view, behind a corner, where waiting would not lower P_l).
 
     Leaving mode 2 (``switching``):
 
@@ -218,7 +220,7 @@ class CommunicationAware(Strategy):
     as stalled.
 
     Waiting (mode 3) and its guard: every ``wait_check`` seconds q* is recomputed; if it
-    is now ``wait_distance`` or farther the robot goes (mode 2). If it is still close and
+    is now ``wait_distance`` or farther, or out of view, the robot goes (mode 2). If it is still close and
     either no packet of the robot reached the fusion center since it began to wait
     (it is disconnected, so its P_l cannot drop by waiting) or it has waited
     ``max_wait`` seconds, it goes instead to the best cell of Eq. (12) at least
@@ -404,7 +406,9 @@ class CommunicationAware(Strategy):
                 continue
             q = (float(targets[r, 0]), float(targets[r, 1]))
             far = float(np.hypot(q[0] - pos[k, 0], q[1] - pos[k, 1])) >= self.wait_distance
-            if far:
+            # Waiting lowers P only where the robot senses: a close q* out of its view
+            # (behind a corner) it drives to.
+            if far or not ctx.mission.senses(k, q[0], q[1]):
                 out[k] = Decision(k, Mode.GOTO, q)
                 self._waits.pop(k, None)
             elif kind == "stalled":

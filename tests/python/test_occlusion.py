@@ -138,6 +138,37 @@ def test_cells_behind_a_wall_are_not_sensed(occlusion: bool) -> None:
         assert (p1[behind] < p0[behind]).all()  # sensing through the wall
 
 
+@pytest.mark.parametrize("occlusion", [True, False])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_senses_is_where_one_step_of_sensing_lowers_P(seed: int, occlusion: bool) -> None:
+    # Mission.senses(k, x, y), the planner's question "does waiting here lower P at q*?",
+    # against what the mission's own sensing disk then does in a step.
+    rng = np.random.default_rng(seed)
+    blocked = rng.random((NX, NY)) < 0.2
+    xi = free_cell_point(rng, blocked)
+    m = mission(blocked, occlusion, (float(xi[0]), float(xi[1])))
+    p0 = np.asarray(m.P_local(0)).copy()
+    m.advance(1)
+    lowered = np.asarray(m.P_local(0)) < p0
+    cx = (np.arange(NX) + 0.5) * H
+    cy = (np.arange(NY) + 0.5) * H
+    # Any point of a cell asks about that cell.
+    off = rng.uniform(-0.24, 0.24, size=(NX, NY, 2)) * H
+    got = np.array(
+        [[m.senses(0, cx[i] + off[i, j, 0], cy[j] + off[i, j, 1]) for j in range(NY)] for i in range(NX)]
+    )
+    np.testing.assert_array_equal(got, lowered)
+    assert lowered.sum() > 10
+    if occlusion:
+        assert (~lowered & (np.hypot(cx[:, None] - xi[0], cy[None, :] - xi[1]) < 3.0)).sum() > 0
+    with pytest.raises(ValueError, match=r"senses: robot index must be in \[0, 1\), got 1"):
+        m.senses(1, 1.0, 1.0)
+    with pytest.raises(ValueError, match=r"senses: point \(-1, 1\) must lie in the workspace"):
+        m.senses(0, -1.0, 1.0)
+    with pytest.raises(ValueError, match="must lie in the workspace"):
+        m.senses(0, float("nan"), 1.0)
+
+
 def test_free_space_is_bit_for_bit_the_same_with_occlusion_on() -> None:
     runs = []
     for blocked, occlusion in ((None, False), (None, True), (np.zeros((NX, NY), bool), True)):

@@ -44,6 +44,14 @@ class ScriptedMission:
         self.counts = np.zeros(n, dtype=np.int64)
         self.P = np.ones((n, *grid.shape))
         self.connectivity = None
+        self.dmax = 5.0
+        self.hidden: set[tuple[int, int]] = set()  # cells out of every robot's view
+
+    def senses(self, k: int, x: float, y: float) -> bool:
+        (i, j), = self.grid.cell_of(np.array([[x, y]]))
+        cx, cy = self.grid.x()[i], self.grid.y()[j]
+        near = np.hypot(cx - self.pos[k, 0], cy - self.pos[k, 1]) < self.dmax
+        return bool(near) and (int(i), int(j)) not in self.hidden
 
     def time(self) -> float:
         return self.t
@@ -210,6 +218,33 @@ def test_wait_check_and_the_guard_against_waiting_forever(setup):
     [d] = s.on_events(ctx, [(0, "wait_check")])
     assert d.mode == Mode.GOTO and np.hypot(d.target[0] - 10.0, d.target[1] - 5.0) >= 2.5
     assert 0 not in s.no_signal_spots  # it was connected: no no-signal spot
+
+
+def test_a_close_destination_out_of_view_is_driven_to_not_waited_for(setup):
+    # Mode 3 waits for P to drop inside the sensing disk; a close q* the robot cannot see
+    # (behind a corner: Psi = 0 there) never would, so the robot drives to it.
+    _sc, grid, m, ctx = setup
+    s = CommunicationAware()
+    s.setup(ctx)
+    _explore_disk(m, 0, m.pos[0], 1.2)  # q* now about 1.5 m away, inside wait_distance
+    [d] = s.on_events(ctx, [(0, "stalled")])
+    assert d.mode == Mode.WAIT
+    targets, _ = m.destinations([0])
+    q = targets[0]
+    assert 0 < np.hypot(*(q - m.pos[0])) < s.wait_distance
+    m.hidden.add(tuple(int(v) for v in grid.cell_of(targets[:1])[0]))
+    [d] = s.on_events(ctx, [(0, "stalled")])
+    assert d.mode == Mode.GOTO and d.target == (float(q[0]), float(q[1]))
+    # The same at a waiting robot's re-check (it waited while q* was in view).
+    m.hidden.clear()
+    [d] = s.on_events(ctx, [(0, "stalled")])
+    assert d.mode == Mode.WAIT
+    m.t, m.counts[0] = 1.0, 10
+    assert s.on_events(ctx, [(0, "wait_check")]) == []
+    m.hidden.add(tuple(int(v) for v in grid.cell_of(targets[:1])[0]))
+    m.t, m.counts[0] = 2.0, 20
+    [d] = s.on_events(ctx, [(0, "wait_check")])
+    assert d.mode == Mode.GOTO and d.target == (float(q[0]), float(q[1]))
 
 
 def test_progress_guard_catches_a_dithering_mode_1_robot(setup):

@@ -264,6 +264,11 @@ class Mission {
   bool ended_early() const { return ended_early_; }
   /// @brief Whether cell (i, j) is blocked (false without obstacles).
   bool blocked(int i, int j) const;
+  /// @brief Whether robot k, where it stands now, senses the cell holding (x, y): Psi > 0
+  /// there, as its sensing disk holds it (the cell centre strictly within dmax and, with
+  /// obstacles and sensing.occlusion, in view: segment_free from the robot to the centre).
+  /// Throws std::invalid_argument for a bad robot index or a point outside the workspace.
+  bool senses(int k, double x, double y) const;
 
   const Grid& grid() const { return grid_; }
   const MissionConfig& config() const { return cfg_; }
