@@ -155,7 +155,10 @@ def test_senses_is_where_one_step_of_sensing_lowers_P(seed: int, occlusion: bool
     # Any point of a cell asks about that cell.
     off = rng.uniform(-0.24, 0.24, size=(NX, NY, 2)) * H
     got = np.array(
-        [[m.senses(0, cx[i] + off[i, j, 0], cy[j] + off[i, j, 1]) for j in range(NY)] for i in range(NX)]
+        [
+            [m.senses(0, cx[i] + off[i, j, 0], cy[j] + off[i, j, 1]) for j in range(NY)]
+            for i in range(NX)
+        ]
     )
     np.testing.assert_array_equal(got, lowered)
     assert lowered.sum() > 10

@@ -48,7 +48,7 @@ class ScriptedMission:
         self.hidden: set[tuple[int, int]] = set()  # cells out of every robot's view
 
     def senses(self, k: int, x: float, y: float) -> bool:
-        (i, j), = self.grid.cell_of(np.array([[x, y]]))
+        ((i, j),) = self.grid.cell_of(np.array([[x, y]]))
         cx, cy = self.grid.x()[i], self.grid.y()[j]
         near = np.hypot(cx - self.pos[k, 0], cy - self.pos[k, 1]) < self.dmax
         return bool(near) and (int(i), int(j)) not in self.hidden
