@@ -125,12 +125,14 @@ void def_predictor_methods(py::class_<T, Options...>& cls) {
           py::arg("Q"), "(mean, std, grad_mean, grad_std, singular) at each row of Q")
       .def(
           "connectivity",
-          [](const T& k, PointsRef Q, double threshold, bool with_grad) {
-            const Connectivity c = released([&] { return k.connectivity(Q, threshold, with_grad); });
+          [](const T& k, PointsRef Q, double threshold, bool with_grad, double spread) {
+            const Connectivity c =
+                released([&] { return k.connectivity(Q, threshold, with_grad, spread); });
             return py::make_tuple(c.lambda, c.grad);
           },
-          py::arg("Q"), py::arg("threshold"), py::arg("with_grad"),
-          "(lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false");
+          py::arg("Q"), py::arg("threshold"), py::arg("with_grad"), py::arg("spread") = 0.0,
+          "(lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false; spread > 0 "
+          "(dB): Phi((mean - threshold) / spread) instead of the prediction's std");
 }
 
 }  // namespace commfield::bindings

@@ -132,7 +132,7 @@ py::array_t<std::int64_t> int64_array(const Eigen::VectorXi& v) {
 // The exact source over a channel predictor: a _core.Kriging or _core.LocalKriging, or a
 // fitted commfield.ChannelModel (its predictor; an unfitted one raises its NotFittedError).
 std::shared_ptr<const ConnectivitySource> predictor_source(const py::object& model,
-                                                           double threshold) {
+                                                           double threshold, double spread) {
   if (!std::isfinite(threshold)) {
     std::ostringstream s;
     s << "threshold must be a finite SNR in dB, got " << threshold;
@@ -144,10 +144,10 @@ std::shared_ptr<const ConnectivitySource> predictor_source(const py::object& mod
     p = p.attr("_fitted")();
   if (py::isinstance<Kriging>(p))
     return std::make_shared<PredictorConnectivity<Kriging>>(p.cast<std::shared_ptr<Kriging>>(),
-                                                            threshold);
+                                                            threshold, spread);
   if (py::isinstance<LocalKriging>(p))
     return std::make_shared<PredictorConnectivity<LocalKriging>>(
-        p.cast<std::shared_ptr<LocalKriging>>(), threshold);
+        p.cast<std::shared_ptr<LocalKriging>>(), threshold, spread);
   throw py::type_error("model must be a fitted commfield.ChannelModel or a commfield._core."
                        "Kriging or LocalKriging, got " +
                        py::str(py::type::of(model).attr("__name__")).cast<std::string>());
@@ -236,17 +236,20 @@ void register_mission(py::module_& m) {
       .def(
           "set_connectivity_model",
           [](Mission& self, const py::object& model, double threshold,
-             const std::optional<int>& robot) {
+             const std::optional<int>& robot, double spread) {
             if (robot && *robot < 0)
               throw py::value_error("set_connectivity_model: robot must be None (every robot) or "
                                     "an index >= 0, got " + std::to_string(*robot));
-            self.set_connectivity_source(predictor_source(model, threshold), robot.value_or(-1));
+            self.set_connectivity_source(predictor_source(model, threshold, spread),
+                                         robot.value_or(-1));
           },
           py::arg("model"), py::arg("threshold"), py::arg("robot") = py::none(),
+          py::arg("spread") = 0.0,
           "The controller (Eq. 9) of every robot (robot=None) or of one robot evaluates "
           "lambda_bar and its gradient with this channel model (a fitted ChannelModel, or a "
           "_core.Kriging / LocalKriging) at the robot's exact position, for the SNR threshold "
-          "(dB), from now on; the destination search (Eq. 12) keeps the map of "
+          "(dB), from now on (spread > 0 dB: Phi((mean - threshold) / spread), the predicted "
+          "mean's connectivity); the destination search (Eq. 12) keeps the map of "
           "set_connectivity, and set_connectivity makes that map the controller's source again")
       .def(
           "set_link_obstacles",

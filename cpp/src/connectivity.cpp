@@ -12,17 +12,34 @@ void require_threshold(double threshold) {
     throw std::invalid_argument("threshold must be a finite SNR in dB");
 }
 
-Connectivity connectivity_from(const Prediction& p, double threshold) {
+void require_spread(double spread) {
+  if (!(std::isfinite(spread) && spread >= 0.0)) {
+    std::ostringstream s;
+    s << "spread must be a finite number >= 0 dB (0: the prediction's std), got " << spread;
+    throw std::invalid_argument(s.str());
+  }
+}
+
+Connectivity connectivity_from(const Prediction& p, double threshold, double spread) {
   const Eigen::Index n = p.mean.size();
   const PredictionGrad pg{p.mean, p.var.cwiseSqrt(), Points::Zero(n, 2), Points::Zero(n, 2),
                           BoolArray::Constant(n, true)};
-  return connectivity_from(pg, threshold);
+  return connectivity_from(pg, threshold, spread);
 }
 
-Connectivity connectivity_from(const PredictionGrad& p, double threshold) {
+Connectivity connectivity_from(const PredictionGrad& p, double threshold, double spread) {
   const Eigen::Index n = p.mean.size();
   Connectivity out{Vector(n), Points::Zero(n, 2)};
   constexpr double kInvSqrt2 = 0.7071067811865476, kInvSqrt2Pi = 0.3989422804014327;
+  if (spread > 0.0) {  // the predicted mean's connectivity with a fixed margin
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const double z = (p.mean(k) - threshold) / spread;
+      out.lambda(k) = 0.5 * std::erfc(-z * kInvSqrt2);
+      if (!p.singular(k))
+        out.grad.row(k) = kInvSqrt2Pi * std::exp(-0.5 * z * z) * p.grad_mean.row(k) / spread;
+    }
+    return out;
+  }
   for (Eigen::Index k = 0; k < n; ++k) {
     const double s = p.std(k), gap = p.mean(k) - threshold;
     if (!(s > 0.0)) {  // a known value: lambda is a step, flat almost everywhere

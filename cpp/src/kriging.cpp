@@ -210,8 +210,9 @@ PredictionGrad Kriging::predict_grad(PointsRef Q) const {
   return predict_with<true>(Q, [&](auto... out) { eval<true>(Q, out...); });
 }
 
-Connectivity Kriging::connectivity(PointsRef Q, double threshold, bool with_grad) const {
-  return connectivity_of(*this, Q, threshold, with_grad);
+Connectivity Kriging::connectivity(PointsRef Q, double threshold, bool with_grad,
+                                 double spread) const {
+  return connectivity_of(*this, Q, threshold, with_grad, spread);
 }
 
 }  // namespace commfield

@@ -258,8 +258,9 @@ PredictionGrad LocalKriging::predict_grad(PointsRef Q) const {
   return predict_with<true>(Q, [&](auto... out) { p_->run<true>(Q, out...); });
 }
 
-Connectivity LocalKriging::connectivity(PointsRef Q, double threshold, bool with_grad) const {
-  return connectivity_of(*this, Q, threshold, with_grad);
+Connectivity LocalKriging::connectivity(PointsRef Q, double threshold, bool with_grad,
+                                 double spread) const {
+  return connectivity_of(*this, Q, threshold, with_grad, spread);
 }
 
 }  // namespace commfield

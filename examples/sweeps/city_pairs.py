@@ -4,7 +4,8 @@ obstacle-aware against plain learning on the time connected in mode 1.
     commfield sweep examples/sweeps/city-comparison.toml --workers 2 --out out/city-comparison
     python examples/sweeps/city_pairs.py out/city-comparison
     python examples/sweeps/city_pairs.py out/city-comparison out/city-rho   # + city-rho.toml
-    python examples/sweeps/city_pairs.py --select out/city-rho-select      # the preset's rho
+    python examples/sweeps/city_pairs.py --select out/city-rho-select out/city-spread-select
+                                                  # the preset's lambda-bar and rho
     python examples/sweeps/city_pairs.py --select out/city-learning-select # its learning
     python examples/sweeps/city_pairs.py --replication out/city-replication # 60 new seeds
 
@@ -26,6 +27,7 @@ city-rho-select.toml, or its channel learning, from city-learning-select.toml), 
 from __future__ import annotations
 
 import sys
+import tomllib
 from typing import Any
 
 import numpy as np
@@ -96,33 +98,49 @@ def _rho_rows(df: Any, rho_out: str) -> list[str]:
 SELECT_AXES = ("controller.rho", "learning.channel_learning")
 
 
-def select(out: str) -> int:
+def select(out: str, spread_out: str | None = None) -> int:
     """The table behind a city preset's choice (the sweep of city-rho-select.toml: rho; of
-    city-learning-select.toml: the channel learning): for each value of the sweep's axis,
+    city-learning-select.toml: the channel learning; with the sweep of
+    city-spread-select.toml as well: lambda-bar's form and rho together): for each choice,
     aware's mean Pi(T)/|W_free| and time connected, and its paired comparison with oblivious
-    (the oblivious run of the same value); the last line names the value with the lowest mean
-    Pi(T)/|W_free| of aware."""
+    (the oblivious run of the same seed); the last line names the choice with the most pairs
+    better than oblivious, ties broken by the lower mean Pi(T)/|W_free| of aware."""
     df = load_results(out).to_pandas()
     axis = next(a for a in SELECT_AXES if a in df.columns and df[a].nunique() > 1)
     label = {"controller.rho": "rho", "learning.channel_learning": "learning"}[axis]
-    lines = [
-        f"| {label} | Pi(T)/\\|W_free\\| of aware | time connected | "
-        "pairs aware better than oblivious | mean oblivious - aware ± 95 % CI | Wilcoxon p |",
-        "|---|---|---|---|---|---|",
-    ]
-    means: dict[Any, float] = {}
     obl_all = df[df["strategy"] == "oblivious"]
-    for value in sorted(df[axis].unique()):
-        obl = obl_all[obl_all[axis] == value].drop_duplicates("seed")
-        a, oa = _by_seed(df[(df["strategy"] == "aware") & (df[axis] == value)], obl)
+    # (shown choice, aware rows, oblivious rows of the same seeds)
+    choices: list[tuple[str, Any, Any]] = []
+    forms = [("posterior", df)]
+    if spread_out is not None:
+        sp = load_results(spread_out).to_pandas()
+        spread = tomllib.loads(sp["scenario"].iloc[0])["controller"]["lambda_spread"]
+        forms.append((f"{spread:g} dB", sp))
+    for form, d in forms:
+        for value in sorted(d[axis].unique()):
+            obl = obl_all[obl_all[axis] == value] if d is df else obl_all
+            shown = f"{value:g}" if isinstance(value, float) else str(value)
+            if spread_out is not None:
+                shown = f"{form} | {shown}"
+            aware = d[(d["strategy"] == "aware") & (d[axis] == value)]
+            choices.append((shown, aware, obl.drop_duplicates("seed")))
+    head = f"lambda-bar spread | {label}" if spread_out is not None else label
+    lines = [
+        f"| {head} | Pi(T)/\\|W_free\\| of aware | time connected | "
+        "pairs aware better than oblivious | mean oblivious - aware ± 95 % CI | Wilcoxon p |",
+        "|---" * (head.count("|") + 6) + "|",
+    ]
+    score: dict[str, tuple[int, float]] = {}
+    for shown, aware, obl in choices:
+        a, oa = _by_seed(aware, obl)
         va, vo = a["mean_P_free_T"].to_numpy(), oa["mean_P_free_T"].to_numpy()
-        means[value] = float(va.mean())
         n, mean, ci = mean_ci(vo - va)
         _, p_w = paired_tests(vo - va)
+        won = int(np.sum(va < vo))
+        score[shown] = (-won, float(va.mean()))
         conn = float(a["connected_share.mean"].mean())
-        shown = f"{value:g}" if isinstance(value, float) else str(value)
         lines.append(
-            f"| {shown} | {va.mean():.4f} | {conn:.3f} | {int(np.sum(va < vo))}/{n} "
+            f"| {shown} | {va.mean():.4f} | {conn:.3f} | {won}/{n} "
             f"| {mean:+.4f} ± {ci:.4f} | {p_w:.2g} |"
         )
     o = obl_all.drop_duplicates("seed").set_index("seed")
@@ -131,11 +149,8 @@ def select(out: str) -> int:
         f"\noblivious: Pi(T)/|W_free| {o['mean_P_free_T'].mean():.4f}, "
         f"time connected {o['connected_share.mean'].mean():.3f}"
     )
-    best = min(means, key=means.__getitem__)
-    print(
-        f"lowest mean Pi(T)/|W_free| of aware: {label} = "
-        + (f"{best:g}" if isinstance(best, float) else str(best))
-    )
+    best = min(score, key=score.__getitem__)
+    print(f"most pairs better than oblivious (ties: lowest mean Pi(T)/|W_free|): {head} = {best}")
     return 0
 
 
@@ -224,5 +239,5 @@ if __name__ == "__main__":
     if sys.argv[1:2] == ["--replication"]:
         sys.exit(replication(sys.argv[2] if len(sys.argv) > 2 else "out/city-replication"))
     if sys.argv[1:2] == ["--select"]:
-        sys.exit(select(sys.argv[2] if len(sys.argv) > 2 else "out/city-rho-select"))
+        sys.exit(select(*(sys.argv[2:4] or ["out/city-rho-select"])))
     sys.exit(main(*(sys.argv[1:3] or ["out/city-comparison"])))

@@ -185,9 +185,9 @@ class Kriging:
     """
     def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, covariates: TrendCovariates | None = None) -> None:
         ...
-    def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
+    def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool, spread: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
-        (lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false
+        (lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false; spread > 0 (dB): Phi((mean - threshold) / spread) instead of the prediction's std
         """
     def predict(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
         """
@@ -206,9 +206,9 @@ class LocalKriging:
     """
     def __init__(self, X: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], params: ChannelParams, base: Base, k: typing.SupportsInt | typing.SupportsIndex, covariates: TrendCovariates | None = None) -> None:
         ...
-    def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
+    def connectivity(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"], threshold: typing.SupportsFloat | typing.SupportsIndex, with_grad: bool, spread: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]"]]:
         """
-        (lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false
+        (lambda_bar, grad) of Eq. (7); grad is zero when with_grad is false; spread > 0 (dB): Phi((mean - threshold) / spread) instead of the prediction's std
         """
     def predict(self, Q: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.c_contiguous"]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
         """
@@ -976,9 +976,9 @@ class Mission:
         """
         The planner's lambda_bar and its gradient at cell centres, each (nx, ny), for every robot (robot=None) or for one robot's own model: the destination search (Eq. 12) reads it, and the controller (Eq. 9) interpolates it at the robot's position (this call undoes set_connectivity_model for those robots)
         """
-    def set_connectivity_model(self, model: typing.Any, threshold: typing.SupportsFloat | typing.SupportsIndex, robot: typing.SupportsInt | typing.SupportsIndex | None = None) -> None:
+    def set_connectivity_model(self, model: typing.Any, threshold: typing.SupportsFloat | typing.SupportsIndex, robot: typing.SupportsInt | typing.SupportsIndex | None = None, spread: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
         """
-        The controller (Eq. 9) of every robot (robot=None) or of one robot evaluates lambda_bar and its gradient with this channel model (a fitted ChannelModel, or a _core.Kriging / LocalKriging) at the robot's exact position, for the SNR threshold (dB), from now on; the destination search (Eq. 12) keeps the map of set_connectivity, and set_connectivity makes that map the controller's source again
+        The controller (Eq. 9) of every robot (robot=None) or of one robot evaluates lambda_bar and its gradient with this channel model (a fitted ChannelModel, or a _core.Kriging / LocalKriging) at the robot's exact position, for the SNR threshold (dB), from now on (spread > 0 dB: Phi((mean - threshold) / spread), the predicted mean's connectivity); the destination search (Eq. 12) keeps the map of set_connectivity, and set_connectivity makes that map the controller's source again
         """
     def set_field(self, s: typing.Any) -> None:
         """

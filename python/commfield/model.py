@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -731,16 +732,23 @@ class ChannelModel:
             return 1.0 if ss_res == 0.0 else 0.0
         return 1.0 - ss_res / ss_tot
 
-    def connectivity(self, X: Any, threshold: float, return_grad: bool = False) -> Any:
+    def connectivity(
+        self, X: Any, threshold: float, return_grad: bool = False, spread: float | None = None
+    ) -> Any:
         """Probability of connectivity lambda-bar = Q((threshold - mean) / std) (Eq. 7).
 
         With ``return_grad`` also its gradient ``(n, 2)`` per metre, zero at sample
         positions and at the base (where it does not exist, as in the paper), and zero
         where lambda-bar is exactly 0 or 1 in double precision (an enormous threshold).
+
+        ``spread`` (dB, > 0) replaces the prediction's std by that fixed margin:
+        Phi((mean - threshold) / spread), the predicted mean's connectivity, with gradient
+        phi(z) grad_mean / spread (planning on the mean). None: Eq. (7).
         """
         k = self._fitted()
         t = finite(threshold, "threshold")
-        lam, grad = k.connectivity(self._queries(X), t, bool(return_grad))
+        s = 0.0 if spread is None else _spread(spread)
+        lam, grad = k.connectivity(self._queries(X), t, bool(return_grad), s)
         if not return_grad:
             return lam
         grad = np.asarray(grad)
@@ -757,9 +765,12 @@ class ChannelModel:
         mean, std = self.predict(grid.centers().reshape(-1, 2), return_std=True)
         return mean.reshape(grid.shape), std.reshape(grid.shape)
 
-    def connectivity_grid(self, grid: Grid, threshold: float, return_grad: bool = False) -> Any:
-        """lambda-bar over a grid, shape ``grid.shape`` (and its gradient, ``grid.shape + (2,)``)."""
-        out = self.connectivity(grid.centers().reshape(-1, 2), threshold, return_grad)
+    def connectivity_grid(
+        self, grid: Grid, threshold: float, return_grad: bool = False, spread: float | None = None
+    ) -> Any:
+        """lambda-bar over a grid, shape ``grid.shape`` (and its gradient, ``grid.shape + (2,)``);
+        ``spread`` as in :meth:`connectivity`."""
+        out = self.connectivity(grid.centers().reshape(-1, 2), threshold, return_grad, spread)
         if return_grad:
             return out[0].reshape(grid.shape), out[1].reshape(grid.shape + (2,))
         return out.reshape(grid.shape)
@@ -998,3 +1009,13 @@ def _report(rep: Any, note: str, params: ChannelParams, s: _Settings) -> FitRepo
         message=str(rep.message) + note,
         omega2_at_lower_bound="omega2" in binding and _omega2_at_lower(params, s, rep.method),
     )
+
+
+def _spread(spread: Any) -> float:
+    """A fixed spread of lambda-bar (dB): a finite number > 0."""
+    if isinstance(spread, bool) or not isinstance(spread, (int, float, np.integer, np.floating)):
+        raise ValueError(f"spread must be a number of dB > 0 (or None: Eq. 7), got {spread!r}")
+    s = float(spread)
+    if not (math.isfinite(s) and s > 0.0):
+        raise ValueError(f"spread must be a finite number of dB > 0 (or None: Eq. 7), got {s!r}")
+    return s

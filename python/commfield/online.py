@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from .channel import ChannelParams
 from .model import PARAM_NAMES, ChannelModel
+from .strategies import lambda_spread
 from .world import model_options
 
 if TYPE_CHECKING:
@@ -114,6 +115,8 @@ class OnlineLearner:
         self.refit = bool(ln.online_refit) and ln.method != "truth"
         self.k = int(ln.online_neighbors)
         self.threshold = float(sc.channel.threshold)
+        # The planner's lambda-bar (controller.lambda_spread: Eq. 7 or the mean's).
+        self.spread = lambda_spread(sc)
         # The robots learn the same kind of model as the world's (obstacle-aware or not).
         self._aware = model_options(sc, world.obstacles)
         grid = world.grid
@@ -251,7 +254,7 @@ class OnlineLearner:
         )
         Q = self._centres
         if prev is None or prev.params != params:
-            lam, grad = model.connectivity(Q, self.threshold, return_grad=True)
+            lam, grad = model.connectivity(Q, self.threshold, return_grad=True, spread=self.spread)
             lam, grad = np.clip(lam, 0.0, 1.0), np.asarray(grad, dtype=np.float64)
             rk, tie = self._kth_distance(X, Q)
             cells = Q.shape[0]
@@ -266,7 +269,9 @@ class OnlineLearner:
             )
             hit = np.flatnonzero((d_new <= rk * (1.0 + 1e-9)) | tie)
             if hit.size:
-                lh, gh = model.connectivity(Q[hit], self.threshold, return_grad=True)
+                lh, gh = model.connectivity(
+                    Q[hit], self.threshold, return_grad=True, spread=self.spread
+                )
                 lam[hit] = np.clip(lh, 0.0, 1.0)
                 grad[hit] = gh
                 rk[hit], tie[hit] = self._kth_distance(X, Q[hit])

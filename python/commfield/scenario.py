@@ -185,14 +185,7 @@ def _range_text(meta: dict[str, Any]) -> str:
         "shapes": "a list of tables {rect = [x0, y0, x1, y1], height = h} or "
         "{polygon = [[x, y], ...], height = h} (m)",
     }[kind]
-    if kind == "float_or":
-        return (
-            noun
-            + (f", in {meta['unit']}" if meta["unit"] else "")
-            + ", or "
-            + ", ".join(repr(c) for c in meta["choices"])
-        )
-    if meta["choices"] is not None:
+    if meta["choices"] is not None and kind != "float_or":
         return "one of " + ", ".join(repr(c) for c in meta["choices"])
     conds = []
     lo = (
@@ -212,6 +205,8 @@ def _range_text(meta: dict[str, Any]) -> str:
     text = noun + (" " + " and ".join(conds) + each if conds else "")
     if meta["unit"]:
         text += f", in {meta['unit']}"
+    if kind == "float_or":
+        text += ", or " + ", ".join(repr(c) for c in meta["choices"])
     return text
 
 
@@ -633,6 +628,18 @@ class ControllerSection(_Section):
         "own maps either way)",
         kind="str",
         choices=("exact", "interpolated"),
+    )
+    lambda_spread: float | str = _param(
+        "posterior",
+        "the spread of the planner's lambda-bar about the channel model's predicted mean: "
+        "'posterior' = the prediction's std (kriging + multipath; Eq. 7, the paper); a "
+        "number s: Phi((mean - threshold) / s), the predicted mean's connectivity with a "
+        "margin of s dB (planning on the mean, the prediction's uncertainty left out). "
+        "Planners on the learned channel only, for Eq. (9) and Eq. (12) alike",
+        "dB",
+        kind="float_or",
+        choices=("posterior",),
+        gt=0,
     )
 
 
@@ -1056,11 +1063,14 @@ class Scenario:
         connected region. The robots (0.3 m footprint radius, 2 m/s) move around the
         buildings, and their controllers evaluate Eq. (9) at their exact positions.
 
-        The connectivity weight is rho = 10, not the paper's 10^4: it was selected on 20
-        validation realisations of this map (``examples/sweeps/city-rho-select.toml``,
-        root seed 7001, rho in {0, 10, 100, 1000, 10^4}) as the value with the lowest mean
-        Pi(T)/|W_free|; the comparison sweep (``city-comparison.toml``) runs on other
-        realisations (root seed 9001).
+        The planner's lambda-bar is the predicted mean's connectivity with a 1 dB margin
+        (``controller.lambda_spread = 1``, the oracle's spread), not Eq. (7)'s posterior
+        lambda-bar, and the connectivity weight is rho = 10, not the paper's 10^4: both
+        were selected together on 20 validation realisations of this map
+        (``examples/sweeps/city-rho-select.toml`` and ``city-spread-select.toml``, root
+        seed 7001, rho in {0, 10, 100, 1000, 10^4}) as the choice with the most pairs
+        better than the oblivious planner (ties: the lower mean Pi(T)/|W_free|); the
+        comparison sweeps run on other realisations (root seeds 9001 and 9004).
         """
         return cls.from_dict(
             {
@@ -1069,7 +1079,7 @@ class Scenario:
                 "obstacles": {"kind": "map"},
                 "learning": {"n_samples": 200},
                 "robots": {"start": [[-45.5, 10.5], [-27.5, -37.5]], "footprint": 0.3},
-                "controller": {"speed_limit": 2.0, "rho": 10.0},
+                "controller": {"speed_limit": 2.0, "rho": 10.0, "lambda_spread": 1.0},
                 "run": {"T": 300.0},
             }
         )

@@ -181,6 +181,13 @@ class Strategy(ABC):
         return {"strategy": self.name}
 
 
+def lambda_spread(scenario: Scenario) -> float | None:
+    """``controller.lambda_spread`` as the channel model takes it: None for 'posterior'
+    (Eq. 7), else the fixed spread in dB."""
+    v = scenario.controller.lambda_spread
+    return None if isinstance(v, str) else float(v)
+
+
 @dataclass
 class _Wait:
     since: float  # s, when the robot entered mode 3
@@ -281,8 +288,21 @@ class CommunicationAware(Strategy):
         }
 
     def planner_maps(self, ctx: Context) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The lambda-bar map and its gradient (nx, ny, 2) the planner uses."""
-        return ctx.lambda_bar, ctx.lambda_grad
+        """The lambda-bar map and its gradient (nx, ny, 2) the planner uses: the context's
+        (Eq. 7), or with ``controller.lambda_spread`` a number, the predicted mean's
+        connectivity from the channel model."""
+        spread = lambda_spread(ctx.scenario)
+        if spread is None:
+            return ctx.lambda_bar, ctx.lambda_grad
+        if not ctx.channel_models or ctx.channel_models[0] is None:
+            raise ValueError(
+                f"controller.lambda_spread = {spread!r} needs the channel model in "
+                "ctx.channel_models (a Context with maps only: lambda_spread = 'posterior')"
+            )
+        lam, grad = ctx.channel_models[0].connectivity_grid(
+            ctx.grid, ctx.threshold, return_grad=True, spread=spread
+        )
+        return np.clip(lam, 0.0, 1.0), np.asarray(grad, dtype=np.float64)
 
     def _exact_model(self, ctx: Context, robot: int) -> Any:
         """Robot ``robot``'s channel model for the kernel's controller to evaluate Eq. (9)
@@ -309,7 +329,9 @@ class CommunicationAware(Strategy):
         for k in range(ctx.n_robots):
             model = self._exact_model(ctx, k)
             if model is not None:
-                ctx.mission.set_connectivity_model(model, ctx.threshold, robot=k)
+                ctx.mission.set_connectivity_model(
+                    model, ctx.threshold, robot=k, spread=lambda_spread(ctx.scenario) or 0.0
+                )
         self._lam = [lam] * ctx.n_robots  # per robot: online learning gives each its own
         self._waits: dict[int, _Wait] = {}
         self._anchor: dict[int, tuple[float, float]] = {}
@@ -359,7 +381,9 @@ class CommunicationAware(Strategy):
         )
         model = self._exact_model(ctx, robot)
         if model is not None:
-            ctx.mission.set_connectivity_model(model, ctx.threshold, robot=robot)
+            ctx.mission.set_connectivity_model(
+                model, ctx.threshold, robot=robot, spread=lambda_spread(ctx.scenario) or 0.0
+            )
         self._lam[robot] = lam
         return []
 

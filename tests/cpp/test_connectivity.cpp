@@ -69,6 +69,40 @@ TEST(Connectivity, KnownValueIsAStep) {
   EXPECT_NO_THROW(require_threshold(-3.0));
 }
 
+TEST(Connectivity, FixedSpreadIsTheMeansConnectivity) {
+  // spread > 0: Phi((mean - TH) / spread) whatever the prediction's std, gradient
+  // phi(z) grad_mean / spread (finite differences of a mean linear in q, std varying).
+  const double m0 = 26.0, s0 = 3.0, th = 25.0, spread = 1.5;
+  const Eigen::RowVector2d gm(0.7, -0.4), gs(0.05, 0.2);
+  auto lam = [&](const Eigen::RowVector2d& q) {
+    Vector mean(1), std(1);
+    mean << m0 + gm.dot(q);
+    std << s0 + gs.dot(q);
+    return connectivity_from(prediction(mean, std, gm, gs), th, spread);
+  };
+  const Eigen::RowVector2d q(0.3, -0.8);
+  const Connectivity c = lam(q);
+  const double z = (m0 + gm.dot(q) - th) / spread;
+  EXPECT_NEAR(c.lambda(0), 0.5 * std::erfc(-z / std::sqrt(2.0)), 1e-15);
+  const double h = 1e-6;
+  for (int a = 0; a < 2; ++a) {
+    Eigen::RowVector2d e = Eigen::RowVector2d::Zero();
+    e(a) = h;
+    const double fd = (lam(q + e).lambda(0) - lam(q - e).lambda(0)) / (2 * h);
+    EXPECT_NEAR(c.grad(0, a), fd, 1e-8) << "axis " << a;
+  }
+  // A known value (std 0) keeps the margin; spread 0 is Eq. 7.
+  Vector mean(1), std(1);
+  mean << 26.0;
+  std << 0.0;
+  const PredictionGrad known = prediction(mean, std, gm, gs);
+  EXPECT_NEAR(connectivity_from(known, th, 2.0).lambda(0), 0.6914624612740131, 1e-15);
+  EXPECT_EQ(connectivity_from(known, th, 0.0).lambda(0), 1.0);
+  EXPECT_THROW(require_spread(-1.0), std::invalid_argument);
+  EXPECT_THROW(require_spread(std::numeric_limits<double>::quiet_NaN()), std::invalid_argument);
+  EXPECT_NO_THROW(require_spread(0.0));
+}
+
 TEST(ConnectivityMap, Interpolation) {
   const Grid g(1.0, -2.0, 0.5, 6, 5);
   ConnectivityMap c(g);

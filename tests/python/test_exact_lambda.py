@@ -42,6 +42,8 @@ import commfield.simulation as sim
 from commfield.channel import ChannelParams
 from commfield.model import ChannelModel, NotFittedError
 from commfield.scenario import Scenario
+from commfield.strategies import CommunicationAware, Context
+from commfield.world import build_world, mission_config
 
 core = pytest.importorskip("commfield._core")
 
@@ -117,16 +119,20 @@ def _structured(m: Any) -> None:
     m.advance(15)
 
 
+@pytest.mark.parametrize("spread", [None, 2.0])
 @pytest.mark.parametrize(("solver", "k"), [("dense", 60), ("local", 60), ("local", 16)])
-def test_exact_f_is_the_finite_difference_gradient_of_J(solver: str, k: int) -> None:
+def test_exact_f_is_the_finite_difference_gradient_of_J(
+    solver: str, k: int, spread: float | None
+) -> None:
+    # spread: lambda-bar of Eq. 7 (None) or the predicted mean's (controller.lambda_spread).
     model = _model(solver, k)
     m = _mission()
-    m.set_connectivity_model(model, THRESHOLD)
+    m.set_connectivity_model(model, THRESHOLD, spread=spread or 0.0)
     assert m.lambda_eval(0) == m.lambda_eval(1) == "exact"
     _structured(m)
 
     def J(xi: np.ndarray) -> float:
-        lam = float(model.connectivity(xi[None, :], THRESHOLD)[0])
+        lam = float(model.connectivity(xi[None, :], THRESHOLD, spread=spread)[0])
         return lam * float(m.controller_terms(0, xi)[0])
 
     e = 1e-5
@@ -135,7 +141,7 @@ def test_exact_f_is_the_finite_difference_gradient_of_J(solver: str, k: int) -> 
         m.set_robots(np.array([xi, [35.0, 35.0]]), np.zeros(2, dtype=np.int32), np.zeros((2, 2)))
         f = np.asarray(m.control(0))
         fd = _central(J, xi, e)
-        lam, grad = model.connectivity(xi[None, :], THRESHOLD, return_grad=True)
+        lam, grad = model.connectivity(xi[None, :], THRESHOLD, return_grad=True, spread=spread)
         A, B = m.controller_terms(0, xi)
         assert np.linalg.norm(f) > 1e-2
         np.testing.assert_allclose(f, grad[0] * A + lam[0] * np.asarray(B), rtol=1e-12, atol=0)
@@ -414,10 +420,10 @@ class _Spy(core.Mission):  # type: ignore[misc]
         _Spy.last = self
 
     def set_connectivity_model(
-        self, model: Any, threshold: float, robot: int | None = None
+        self, model: Any, threshold: float, robot: int | None = None, spread: float = 0.0
     ) -> None:
         self.calls.append((robot, model))
-        super().set_connectivity_model(model, threshold, robot)
+        super().set_connectivity_model(model, threshold, robot, spread)
 
 
 def _small(**over: Any) -> Scenario:
@@ -485,3 +491,84 @@ def test_online_learning_hands_each_robot_its_latest_model(
         el, eg = last.connectivity(q, sc.channel.threshold, return_grad=True)
         assert lam[0] == el[0] and np.array_equal(grad, eg)
     assert run.dataset.attrs["n_steps"] == sc.n_steps
+
+
+# --- the predicted mean's lambda-bar (controller.lambda_spread) -------------------------------
+
+
+def test_spread_is_the_predicted_means_connectivity_with_its_gradient() -> None:
+    from scipy.stats import norm
+
+    model = _model("dense", 60)
+    rng = np.random.default_rng(11)
+    Q = rng.uniform(2.0, 38.0, size=(40, 2))
+    mean, std = model.predict(Q, return_std=True)
+    for s in (0.5, 1.0, 4.0):
+        lam, grad = model.connectivity(Q, THRESHOLD, return_grad=True, spread=s)
+        np.testing.assert_allclose(lam, norm.cdf((mean - THRESHOLD) / s), rtol=1e-12, atol=1e-300)
+        e = 1e-5
+        for q, g in zip(Q, grad):
+            fd = _central(
+                lambda p, s=s: float(model.connectivity(p[None, :], THRESHOLD, spread=s)[0]), q, e
+            )
+            # Relative to 1e-6, past the central difference's rounding (~1e-16 / e).
+            assert np.linalg.norm(g - fd) <= 1e-6 * np.linalg.norm(g) + 1e-10, (q, g, fd)
+        assert (np.linalg.norm(grad, axis=1) > 1e-2).sum() >= 5  # steep points among them
+        # The same connected region (lambda-bar >= 0.5) as Eq. 7's.
+        post = model.connectivity(Q, THRESHOLD)
+        assert np.array_equal(lam >= 0.5, post >= 0.5)
+        assert np.array_equal(lam >= 0.5, mean >= THRESHOLD)
+    # A wide spread is softer than a narrow one, everywhere away from the threshold.
+    lo = model.connectivity(Q, THRESHOLD, spread=0.5)
+    hi = model.connectivity(Q, THRESHOLD, spread=4.0)
+    assert (np.abs(lo - 0.5) >= np.abs(hi - 0.5)).all()
+    # The kernel's exact source reads the same values.
+    m = _mission()
+    m.set_connectivity_model(model, THRESHOLD, spread=1.0)
+    lam_k, grad_k = m.lambda_at(Q)
+    lam, grad = model.connectivity(Q, THRESHOLD, return_grad=True, spread=1.0)
+    np.testing.assert_allclose(lam_k, lam, rtol=1e-12, atol=1e-300)
+    np.testing.assert_allclose(grad_k, grad, rtol=1e-10, atol=1e-300)
+
+
+def test_bad_spread_names_the_value() -> None:
+    model = _model("dense", 60)
+    Q = np.array([[10.0, 10.0]])
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=r"spread must be a finite number of dB > 0"):
+            model.connectivity(Q, THRESHOLD, spread=bad)
+    for bad in (True, "1", [1.0]):
+        with pytest.raises(ValueError, match=r"spread must be a number of dB > 0"):
+            model.connectivity(Q, THRESHOLD, spread=bad)  # type: ignore[arg-type]
+    m = _mission()
+    with pytest.raises(ValueError, match=r"spread must be a finite number >= 0 dB .* got -1"):
+        m.set_connectivity_model(model, THRESHOLD, spread=-1.0)
+    with pytest.raises(ValueError, match=r"spread must be a finite number >= 0 dB .* got nan"):
+        m.set_connectivity_model(model, THRESHOLD, spread=float("nan"))
+
+
+def test_the_planner_takes_the_spread_from_the_scenario() -> None:
+    sc = _small(**{"controller.lambda_spread": 1.5})
+    w = build_world(sc)
+    ctx = Context(
+        _Spy(w.grid._core, mission_config(sc)),
+        w.grid,
+        sc,
+        w.lambda_bar,
+        w.lambda_grad,
+        threshold=sc.channel.threshold,
+        channel_models=[w.model, w.model],
+    )
+    lam, grad = CommunicationAware().planner_maps(ctx)
+    want, want_grad = w.model.connectivity_grid(w.grid, sc.channel.threshold, True, spread=1.5)
+    np.testing.assert_array_equal(lam, np.clip(want, 0.0, 1.0))
+    np.testing.assert_array_equal(grad, want_grad)
+    assert not np.array_equal(lam, w.lambda_bar)  # the world's maps stay Eq. 7's
+    # 'posterior' (the default): the world's maps as they are.
+    ctx0 = Context(ctx.mission, w.grid, _small(), w.lambda_bar, w.lambda_grad)
+    lam0, _ = CommunicationAware().planner_maps(ctx0)
+    assert lam0 is w.lambda_bar
+    with pytest.raises(ValueError, match=r"controller.lambda_spread = 1.5 needs the channel model"):
+        CommunicationAware().planner_maps(
+            Context(ctx.mission, w.grid, sc, w.lambda_bar, w.lambda_grad)
+        )

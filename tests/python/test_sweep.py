@@ -801,6 +801,13 @@ def test_every_shipped_sweep_file_parses():
     assert {r.strategy for r in replication.runs} == {"aware", "oblivious"}
     city = Scenario.city()
     assert all(r.scenario.controller == city.controller for r in replication.runs)
+    # The preset's lambda-bar and rho were chosen from these two on the same seeds.
+    spread, rho = specs["city-spread-select"], specs["city-rho-select"]
+    assert {r.scenario.controller.lambda_spread for r in spread.runs} == {1.0}
+    assert {r.scenario.controller.lambda_spread for r in rho.runs} == {"posterior"}
+    assert city.controller.lambda_spread == 1.0 and city.controller.rho == 10.0
     seeds = {name: {r.seed for r in spec.runs} for name, spec in specs.items()}
+    assert seeds["city-spread-select"] == seeds["city-rho-select"]
+    assert not seeds["city-spread-select"] & (seeds["city-comparison"] | seeds["city-replication"])
     assert not seeds["city-replication"] & seeds["city-comparison"]
     assert not seeds["city-learning-select"] & seeds["city-comparison"]

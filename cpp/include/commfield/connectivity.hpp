@@ -17,26 +17,35 @@
 namespace commfield {
 
 /// lambda-bar = Q((threshold - mean) / std) (Eq. 7) and its gradient.
+///
+/// spread: 0 (default) takes std from the prediction (the paper's Eq. 7: the kriging and
+/// multipath uncertainty); s > 0 (dB) takes std = s everywhere, lambda-bar = Phi((mean -
+/// threshold) / s) with gradient phi(z) grad_mean / s: the connectivity of the predicted
+/// mean with a fixed margin, for planning on the mean (certainty equivalence).
 struct Connectivity {
   Vector lambda;
   Points grad;
 };
 
 /// @brief lambda-bar and its gradient from a mean, deviation and their gradients.
-Connectivity connectivity_from(const PredictionGrad& p, double threshold);
+Connectivity connectivity_from(const PredictionGrad& p, double threshold, double spread = 0.0);
 /// @brief lambda-bar alone (gradient zero) from a mean and a variance.
-Connectivity connectivity_from(const Prediction& p, double threshold);
+Connectivity connectivity_from(const Prediction& p, double threshold, double spread = 0.0);
 /// @brief Throws std::invalid_argument unless the threshold is a finite SNR.
 void require_threshold(double threshold);
+/// @brief Throws std::invalid_argument unless spread is finite and >= 0 (dB; 0: the
+/// prediction's std).
+void require_spread(double spread);
 
 /// @brief Eq. (7) and its gradient (zero at samples, at the base and where std = 0) at each
 /// row of Q for any predictor with predict(Q) and predict_grad(Q) (Kriging, LocalKriging).
 template <class Predictor>
 Connectivity connectivity_of(const Predictor& predictor, PointsRef Q, double threshold,
-                             bool with_grad) {
+                             bool with_grad, double spread = 0.0) {
   require_threshold(threshold);
-  return with_grad ? connectivity_from(predictor.predict_grad(Q), threshold)
-                   : connectivity_from(predictor.predict(Q), threshold);
+  require_spread(spread);
+  return with_grad ? connectivity_from(predictor.predict_grad(Q), threshold, spread)
+                   : connectivity_from(predictor.predict(Q), threshold, spread);
 }
 
 /// @brief lambda_bar and its gradient (1/m) at one point.
@@ -92,22 +101,25 @@ class ConnectivityMap final : public ConnectivitySource {
 /// @brief Eq. (7) and its analytic gradient evaluated by a channel predictor (Kriging,
 /// LocalKriging: anything with connectivity(Q, threshold, with_grad)) at the exact point,
 /// as Eq. (9) asks for; the gradient is zero at samples and at the base. The predictor is
-/// shared (a robot's latest channel model) and only read. Throws std::invalid_argument for
-/// a null predictor or a non-finite threshold, and std::domain_error from connectivity_at
+/// shared (a robot's latest channel model) and only read. spread as in Connectivity (0: the
+/// prediction's std). Throws std::invalid_argument for a null predictor, a non-finite
+/// threshold or a bad spread, and std::domain_error from connectivity_at
 /// where the predictor gives no finite lambda_bar (e.g. at the base with a zero antenna
 /// height).
 template <class Predictor>
 class PredictorConnectivity final : public ConnectivitySource {
  public:
-  PredictorConnectivity(std::shared_ptr<const Predictor> predictor, double threshold)
-      : predictor_(std::move(predictor)), threshold_(threshold) {
+  PredictorConnectivity(std::shared_ptr<const Predictor> predictor, double threshold,
+                        double spread = 0.0)
+      : predictor_(std::move(predictor)), threshold_(threshold), spread_(spread) {
     if (!predictor_) throw std::invalid_argument("PredictorConnectivity: predictor must not be null");
     require_threshold(threshold_);
+    require_spread(spread_);
   }
 
   ConnectivityValue connectivity_at(double x, double y) const override {
     Eigen::Matrix<double, 1, 2, Eigen::RowMajor> q(x, y);
-    const Connectivity c = predictor_->connectivity(q, threshold_, true);
+    const Connectivity c = predictor_->connectivity(q, threshold_, true, spread_);
     ConnectivityValue v;
     v.lam = c.lambda(0);
     v.grad = c.grad.row(0).transpose();
@@ -133,10 +145,12 @@ class PredictorConnectivity final : public ConnectivitySource {
 
   const Predictor& predictor() const { return *predictor_; }
   double threshold() const { return threshold_; }
+  double spread() const { return spread_; }
 
  private:
   std::shared_ptr<const Predictor> predictor_;
   double threshold_;
+  double spread_;
 };
 
 }  // namespace commfield

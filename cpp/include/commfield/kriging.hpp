@@ -27,8 +27,10 @@ class Kriging {
   Prediction predict(PointsRef Q) const;
   /// @brief Eq. (4) with the gradients of the mean and the standard deviation.
   PredictionGrad predict_grad(PointsRef Q) const;
-  /// @brief Eq. (7) and its gradient (zero at samples, at the base and where std = 0).
-  Connectivity connectivity(PointsRef Q, double threshold, bool with_grad) const;
+  /// @brief Eq. (7) and its gradient (zero at samples, at the base and where std = 0);
+  /// spread as in Connectivity (0: the prediction's std).
+  Connectivity connectivity(PointsRef Q, double threshold, bool with_grad,
+                            double spread = 0.0) const;
 
  private:
   template <bool kGrad>
