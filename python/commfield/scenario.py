@@ -1070,14 +1070,17 @@ class Scenario:
         (``examples/sweeps/city-rho-select.toml`` and ``city-spread-select.toml``, root
         seed 7001, rho in {0, 10, 100, 1000, 10^4}) as the choice with the most pairs
         better than the oblivious planner (ties: the lower mean Pi(T)/|W_free|); the
-        comparison sweeps run on other realisations (root seeds 9001 and 9004).
+        comparison sweeps run on other realisations (root seeds 9001 and 9004). With those,
+        the robots also learn online from every SNR they measure
+        (``learning.channel_learning = "online"``), chosen by the same rule on the same
+        seeds (``city-learning-select.toml``).
         """
         return cls.from_dict(
             {
                 "seed": 1,
                 "channel": {"kind": "map", "map": "commfield:city.nc"},
                 "obstacles": {"kind": "map"},
-                "learning": {"n_samples": 200},
+                "learning": {"n_samples": 200, "channel_learning": "online"},
                 "robots": {"start": [[-45.5, 10.5], [-27.5, -37.5]], "footprint": 0.3},
                 "controller": {"speed_limit": 2.0, "rho": 10.0, "lambda_spread": 1.0},
                 "run": {"T": 300.0},

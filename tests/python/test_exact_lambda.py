@@ -465,18 +465,21 @@ def test_exact_scenario_gives_each_robot_its_model(monkeypatch: pytest.MonkeyPat
     assert not np.array_equal(run_e.dataset["position"].values, run_i.dataset["position"].values)
 
 
+@pytest.mark.parametrize("spread", ["posterior", 1.5])
 def test_online_learning_hands_each_robot_its_latest_model(
-    monkeypatch: pytest.MonkeyPatch,
+    monkeypatch: pytest.MonkeyPatch, spread: str | float
 ) -> None:
     sc = _small(
         **{
             "controller.lambda_eval": "exact",
+            "controller.lambda_spread": spread,
             "learning.channel_learning": "online",
             "learning.online_every": 5.0,
             "learning.online_latency": 1.0,
             "learning.online_neighbors": 16,
         }
     )
+    s = None if spread == "posterior" else float(spread)
     run, m = _run_spied(monkeypatch, sc)
     later = m.calls[2:]  # after the two of setup
     assert {r for r, _ in later} == {0, 1}
@@ -488,7 +491,7 @@ def test_online_learning_hands_each_robot_its_latest_model(
         last = [model for r, model in later if r == k][-1]
         q = np.asarray(m.positions())[k : k + 1]
         lam, grad = m.lambda_at(q, k)
-        el, eg = last.connectivity(q, sc.channel.threshold, return_grad=True)
+        el, eg = last.connectivity(q, sc.channel.threshold, return_grad=True, spread=s)
         assert lam[0] == el[0] and np.array_equal(grad, eg)
     assert run.dataset.attrs["n_steps"] == sc.n_steps
 
