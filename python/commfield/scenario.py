@@ -640,6 +640,7 @@ class ControllerSection(_Section):
         kind="float_or",
         choices=("posterior",),
         gt=0,
+        hidden=True,
     )
 
 
