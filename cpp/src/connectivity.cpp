@@ -31,17 +31,11 @@ Connectivity connectivity_from(const PredictionGrad& p, double threshold, double
   const Eigen::Index n = p.mean.size();
   Connectivity out{Vector(n), Points::Zero(n, 2)};
   constexpr double kInvSqrt2 = 0.7071067811865476, kInvSqrt2Pi = 0.3989422804014327;
-  if (spread > 0.0) {  // the predicted mean's connectivity with a fixed margin
-    for (Eigen::Index k = 0; k < n; ++k) {
-      const double z = (p.mean(k) - threshold) / spread;
-      out.lambda(k) = 0.5 * std::erfc(-z * kInvSqrt2);
-      if (!p.singular(k))
-        out.grad.row(k) = kInvSqrt2Pi * std::exp(-0.5 * z * z) * p.grad_mean.row(k) / spread;
-    }
-    return out;
-  }
+  // spread > 0: the predicted mean's connectivity with a fixed margin (std = spread, no
+  // gradient of the std).
+  const bool fixed = spread > 0.0;
   for (Eigen::Index k = 0; k < n; ++k) {
-    const double s = p.std(k), gap = p.mean(k) - threshold;
+    const double s = fixed ? spread : p.std(k), gap = p.mean(k) - threshold;
     if (!(s > 0.0)) {  // a known value: lambda is a step, flat almost everywhere
       out.lambda(k) = gap > 0 ? 1.0 : (gap < 0 ? 0.0 : 0.5);
       continue;
@@ -50,7 +44,9 @@ Connectivity connectivity_from(const PredictionGrad& p, double threshold, double
     out.lambda(k) = 0.5 * std::erfc(-z * kInvSqrt2);  // Q((TH - mean)/std) = Phi(z)
     if (!p.singular(k)) {
       const double dens = kInvSqrt2Pi * std::exp(-0.5 * z * z);
-      out.grad.row(k) = dens * (p.grad_mean.row(k) - z * p.grad_std.row(k)) / s;
+      const Eigen::RowVector2d dmean = p.grad_mean.row(k);
+      out.grad.row(k) = fixed ? Eigen::RowVector2d(dens * dmean / s)
+                              : Eigen::RowVector2d(dens * (dmean - z * p.grad_std.row(k)) / s);
     }
   }
   return out;

@@ -440,10 +440,8 @@ bool Mission::senses(int k, double x, double y) const {
   check_robot(k, "senses");
   if (!std::isfinite(x) || !std::isfinite(y) || !grid_.contains(x, y))
     bad("senses: point (" + str(x) + ", " + str(y) + ") must lie in the workspace");
-  const long c = static_cast<long>(cell_index(x, y));
-  const Eigen::Vector2d from(pos_(k, 0), pos_(k, 1));
-  const Eigen::Vector2d centre(grid_.cx(static_cast<int>(c / grid_.ny())),
-                               grid_.cy(static_cast<int>(c % grid_.ny())));
+  const CellOf c = cell_of_point(grid_, Eigen::Vector2d(x, y));
+  const Eigen::Vector2d from(pos_(k, 0), pos_(k, 1)), centre(grid_.cx(c.i), grid_.cy(c.j));
   const double dmax = sensing_.dmax();
   if ((centre - from).squaredNorm() >= dmax * dmax) return false;
   return !occluder_ || segment_free(grid_, BoolMapRef(*occluder_), from, centre);

@@ -19,6 +19,29 @@ PredictionGrad prediction(const Vector& mean, const Vector& std, const Points& g
   return {mean, std, gmean, gstd, BoolArray::Constant(mean.size(), singular)};
 }
 
+// A prediction at one point q with mean and std linear in q: m0 + gm.q and s0 + gs.q.
+constexpr double kM0 = 26.0, kS0 = 3.0, kTh = 25.0;
+const Eigen::RowVector2d kGm(0.7, -0.4), kGs(0.05, 0.2);
+Connectivity linear_at(const Eigen::RowVector2d& q, double spread) {
+  Vector mean(1), std(1);
+  mean << kM0 + kGm.dot(q);
+  std << kS0 + kGs.dot(q);
+  return connectivity_from(prediction(mean, std, kGm, kGs), kTh, spread);
+}
+
+// The gradient of lambda-bar of linear_at at q against central differences.
+void expect_gradient_matches_finite_differences(const Eigen::RowVector2d& q, double spread) {
+  const Connectivity c = linear_at(q, spread);
+  const double h = 1e-6;
+  for (int a = 0; a < 2; ++a) {
+    Eigen::RowVector2d e = Eigen::RowVector2d::Zero();
+    e(a) = h;
+    const double fd =
+        (linear_at(q + e, spread).lambda(0) - linear_at(q - e, spread).lambda(0)) / (2 * h);
+    EXPECT_NEAR(c.grad(0, a), fd, 1e-8) << "axis " << a << ", spread " << spread;
+  }
+}
+
 }  // namespace
 
 TEST(Connectivity, IsTheNormalProbabilityAboveTheThreshold) {
@@ -33,28 +56,12 @@ TEST(Connectivity, IsTheNormalProbabilityAboveTheThreshold) {
 
 TEST(Connectivity, GradientMatchesFiniteDifferences) {
   // mean and std linear in q: lambda(q) = Phi((m0 + gm.q - TH) / (s0 + gs.q)).
-  const double m0 = 26.0, s0 = 3.0, th = 25.0;
-  const Eigen::RowVector2d gm(0.7, -0.4), gs(0.05, 0.2);
-  auto lam = [&](const Eigen::RowVector2d& q) {
-    Vector mean(1), std(1);
-    mean << m0 + gm.dot(q);
-    std << s0 + gs.dot(q);
-    return connectivity_from(prediction(mean, std, gm, gs), th);
-  };
-  const Eigen::RowVector2d q(0.3, -0.8);
-  const Connectivity c = lam(q);
-  const double h = 1e-6;
-  for (int a = 0; a < 2; ++a) {
-    Eigen::RowVector2d e = Eigen::RowVector2d::Zero();
-    e(a) = h;
-    const double fd = (lam(q + e).lambda(0) - lam(q - e).lambda(0)) / (2 * h);
-    EXPECT_NEAR(c.grad(0, a), fd, 1e-8) << "axis " << a;
-  }
+  expect_gradient_matches_finite_differences(Eigen::RowVector2d(0.3, -0.8), 0.0);
   // No gradient where the predictor has none (at a sample or the base).
   Vector mean(1), std(1);
-  mean << m0;
-  std << s0;
-  EXPECT_EQ(connectivity_from(prediction(mean, std, gm, gs, true), th).grad.norm(), 0.0);
+  mean << kM0;
+  std << kS0;
+  EXPECT_EQ(connectivity_from(prediction(mean, std, kGm, kGs, true), kTh).grad.norm(), 0.0);
 }
 
 TEST(Connectivity, KnownValueIsAStep) {
@@ -72,32 +79,18 @@ TEST(Connectivity, KnownValueIsAStep) {
 TEST(Connectivity, FixedSpreadIsTheMeansConnectivity) {
   // spread > 0: Phi((mean - TH) / spread) whatever the prediction's std, gradient
   // phi(z) grad_mean / spread (finite differences of a mean linear in q, std varying).
-  const double m0 = 26.0, s0 = 3.0, th = 25.0, spread = 1.5;
-  const Eigen::RowVector2d gm(0.7, -0.4), gs(0.05, 0.2);
-  auto lam = [&](const Eigen::RowVector2d& q) {
-    Vector mean(1), std(1);
-    mean << m0 + gm.dot(q);
-    std << s0 + gs.dot(q);
-    return connectivity_from(prediction(mean, std, gm, gs), th, spread);
-  };
+  const double spread = 1.5;
   const Eigen::RowVector2d q(0.3, -0.8);
-  const Connectivity c = lam(q);
-  const double z = (m0 + gm.dot(q) - th) / spread;
-  EXPECT_NEAR(c.lambda(0), 0.5 * std::erfc(-z / std::sqrt(2.0)), 1e-15);
-  const double h = 1e-6;
-  for (int a = 0; a < 2; ++a) {
-    Eigen::RowVector2d e = Eigen::RowVector2d::Zero();
-    e(a) = h;
-    const double fd = (lam(q + e).lambda(0) - lam(q - e).lambda(0)) / (2 * h);
-    EXPECT_NEAR(c.grad(0, a), fd, 1e-8) << "axis " << a;
-  }
+  const double z = (kM0 + kGm.dot(q) - kTh) / spread;
+  EXPECT_NEAR(linear_at(q, spread).lambda(0), 0.5 * std::erfc(-z / std::sqrt(2.0)), 1e-15);
+  expect_gradient_matches_finite_differences(q, spread);
   // A known value (std 0) keeps the margin; spread 0 is Eq. 7.
   Vector mean(1), std(1);
   mean << 26.0;
   std << 0.0;
-  const PredictionGrad known = prediction(mean, std, gm, gs);
-  EXPECT_NEAR(connectivity_from(known, th, 2.0).lambda(0), 0.6914624612740131, 1e-15);
-  EXPECT_EQ(connectivity_from(known, th, 0.0).lambda(0), 1.0);
+  const PredictionGrad known = prediction(mean, std, kGm, kGs);
+  EXPECT_NEAR(connectivity_from(known, kTh, 2.0).lambda(0), 0.6914624612740131, 1e-15);
+  EXPECT_EQ(connectivity_from(known, kTh, 0.0).lambda(0), 1.0);
   EXPECT_THROW(require_spread(-1.0), std::invalid_argument);
   EXPECT_THROW(require_spread(std::numeric_limits<double>::quiet_NaN()), std::invalid_argument);
   EXPECT_NO_THROW(require_spread(0.0));

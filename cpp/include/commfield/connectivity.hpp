@@ -145,7 +145,6 @@ class PredictorConnectivity final : public ConnectivitySource {
 
   const Predictor& predictor() const { return *predictor_; }
   double threshold() const { return threshold_; }
-  double spread() const { return spread_; }
 
  private:
   std::shared_ptr<const Predictor> predictor_;
