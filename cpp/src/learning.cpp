@@ -261,14 +261,6 @@ std::vector<ConcentratedRun> explore_concentrated(const Likelihood& explore,
   return runs;
 }
 
-// The run with the highest log-likelihood (ties to the earlier), -1 if every one failed.
-int best_run(const std::vector<ConcentratedRun>& runs) {
-  int best = -1;
-  for (int k = 0; k < static_cast<int>(runs.size()); ++k)
-    if (!runs[k].failed && (best < 0 || runs[k].ll > runs[best].ll)) best = k;
-  return best;
-}
-
 // ln(zeta2, beta, omega2) of eta = (ln beta, ln r) and zeta2.
 Eigen::Vector3d theta_of(const Eigen::Vector2d& eta, double zeta2) {
   const double lz = std::log(zeta2);
@@ -287,24 +279,22 @@ bool in_box(const Eigen::Vector2d& eta, double zeta2, const Eigen::Vector3d& llo
   return true;
 }
 
-// Fast path: Newton's method with the exact Hessian on all the data from the best of
-// `runs` (explore_concentrated; ties to the earlier). Its optimum is the 3-D one when zeta2
-// and omega2 end strictly inside their bounds; otherwise (or when Newton does not converge)
-// `failed` is set and the box search below takes over.
+// Fast path: Newton's method with the exact Hessian on all the data from one explored
+// run. Its optimum is the 3-D one when zeta2 and omega2 end strictly inside their bounds;
+// otherwise (or when Newton does not converge) `failed` is set: that basin's optimum is for
+// the box search below.
 Optimum polish_concentrated(const Likelihood& lik, const Likelihood& explore,
-                            const std::vector<ConcentratedRun>& runs,
-                            const Eigen::Vector3d& llo, const Eigen::Vector3d& lhi,
-                            const MleOptions& opt, int& evaluations) {
+                            const ConcentratedRun& run, const Eigen::Vector3d& llo,
+                            const Eigen::Vector3d& lhi, const MleOptions& opt,
+                            int& evaluations) {
   Optimum out;
+  if (run.failed) return out;
   const auto [elo, ehi] = eta_box(llo, lhi);
-  const int best = best_run(runs);
-  out.run = best;
-  if (best < 0) return out;
   const InBox inside = [&](const Eigen::Vector2d& eta, double zeta2) {
     return in_box(eta, zeta2, llo, lhi);
   };
-  // The best basin's point is outside the box already: the optimum is at a bound.
-  const Eigen::Vector2d eta0 = runs[best].theta;
+  // The basin's point is outside the box already: its optimum is at a bound.
+  const Eigen::Vector2d eta0 = run.theta;
   ++evaluations;
   if (!inside(eta0, explore.concentrated(eta0, 0).zeta2)) return out;
   const NewtonResult nr =
@@ -322,20 +312,116 @@ Optimum polish_concentrated(const Likelihood& lik, const Likelihood& explore,
   return out;
 }
 
+// Explored points closer than this in every log-parameter are taken as one basin: the
+// later start is not polished again (its polish would end at the same optimum, to the
+// polish's stopping tolerance).
+constexpr double kSameBasin = 1e-2;
+// Two optima whose log-likelihoods differ by less than this, relative, are one: the box
+// search's L-BFGS stops within about this of the fast path's Newton optimum.
+constexpr double kSameOptimum = 1e-9;
+
+template <int N>
+bool same_basin(const Eigen::Matrix<double, N, 1>& a, const Eigen::Matrix<double, N, 1>& b) {
+  return ((a - b).cwiseAbs().array() < kSameBasin).all();
+}
+
+// The runs to polish among runs[from...]: every run that did not fail, less those in the
+// basin of a run that explored at least as high (among `polished`, the runs polished
+// before, and the new ones); `polished` is extended by the new ones. A basin's polish thus
+// starts from its best explored point.
+template <int N>
+std::vector<int> distinct_runs(const std::vector<detail::BoxMaximumN<N>>& runs, std::size_t from,
+                               std::vector<int>& polished) {
+  std::vector<int> order;
+  for (std::size_t k = from; k < runs.size(); ++k)
+    if (!runs[k].failed) order.push_back(static_cast<int>(k));
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return runs[a].ll > runs[b].ll; });
+  std::vector<int> out;
+  for (int k : order) {
+    const bool covered = std::any_of(polished.begin(), polished.end(), [&](int j) {
+      return runs[j].ll >= runs[k].ll && same_basin<N>(runs[j].theta, runs[k].theta);
+    });
+    if (covered) continue;
+    polished.push_back(k);
+    out.push_back(k);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The best of `polished` (failed ones skipped), -1 if all failed. Optima within
+// kSameOptimum of the highest are one optimum found twice (the polishes stop within about
+// that of it): of those, the one whose run explored highest (`explored[k]`), ties to the
+// earlier.
+template <class Explored>
+int best_polished(const std::vector<Optimum>& polished, const Explored& explored) {
+  double top = -std::numeric_limits<double>::infinity();
+  for (const Optimum& o : polished)
+    if (!o.failed) top = std::max(top, o.ll);
+  if (!std::isfinite(top)) return -1;
+  const double cut = top - kSameOptimum * std::max(1.0, std::abs(top));
+  int best = -1;
+  for (int k = 0; k < static_cast<int>(polished.size()); ++k)
+    if (!polished[k].failed && polished[k].ll >= cut &&
+        (best < 0 || explored(k) > explored(best)))
+      best = k;
+  return best;
+}
+
+// One box run polished on all the data: L-BFGS from its explored point, then BOBYQA from
+// there when the projected gradient is not small (> 1e-3).
+struct BoxPolish {
+  Optimum optimum;
+  bool derivative_free = false;
+  int evaluations = 0;
+};
+
+BoxPolish polish_box(const Likelihood& lik, detail::BoxMaximum best, bool subsampled,
+                     const Eigen::Vector3d& llo, const Eigen::Vector3d& lhi,
+                     const MleOptions& opt) {
+  BoxPolish out;
+  if (subsampled) best.ll = lik.profiled(best.theta);
+  detail::BoxMaximum r = local_opt(lik, nlopt::LD_LBFGS, best.theta, llo, lhi,
+                                   opt.max_evaluations, opt.xtol_rel);
+  out.evaluations += r.evaluations;
+  if (!r.failed && r.ll >= best.ll) best = r;
+  Eigen::Vector3d g;
+  double ll = lik.profiled(best.theta, &g);
+  if (projected_gradient_norm(g, best.theta, llo, lhi) > 1e-3) {
+    r = local_opt(lik, nlopt::LN_BOBYQA, best.theta, llo, lhi, opt.max_evaluations,
+                  opt.xtol_rel);
+    out.evaluations += r.evaluations;
+    if (!r.failed && r.ll > best.ll) {
+      best = r;
+      out.derivative_free = true;
+      ll = lik.profiled(best.theta, &g);
+    }
+  }
+  Optimum& o = out.optimum;
+  o.theta = best.theta;
+  o.ll = ll;
+  o.grad = g;
+  lik.profiled(best.theta, nullptr, &o.trend);
+  o.failed = false;
+  return out;
+}
+
 // The search in the box of ln(zeta2, beta, omega2): short L-BFGS runs from every start on
-// `explore`, the best polished with L-BFGS on all the data, BOBYQA when the gradient is not
-// small there. For optima at a bound of zeta2 or omega2, and when the fast path fails.
+// `explore`, then every distinct explored basin polished on all the data (polish_box); the
+// best polished optimum wins, ties to the earlier start. For optima at a bound of zeta2 or
+// omega2, and when the fast path fails.
 Optimum fit_box(const Likelihood& lik, const Likelihood& explore, bool subsampled,
                 const std::vector<Eigen::Vector3d>& starts, const Eigen::Vector3d& llo,
                 const Eigen::Vector3d& lhi, const MleOptions& opt, int& evaluations,
                 std::string& optimizer, std::string& message) {
-  detail::BoxMaximum best{Eigen::Vector3d::Zero(), -std::numeric_limits<double>::infinity(),
-                          nlopt::FAILURE, false, true, 0};
   // The starts run in parallel, one BLAS thread each (the explored likelihood has at most
-  // kExploreSize samples, below lapack::kSerialSize); the best is then picked in start
-  // order, ties to the earlier start, so the result does not depend on the threads.
+  // kExploreSize samples, below lapack::kSerialSize); each is polished on its own, so the
+  // result does not depend on the threads.
   const int ns = static_cast<int>(starts.size());
-  std::vector<detail::BoxMaximum> runs(ns, best);
+  std::vector<detail::BoxMaximum> runs(
+      ns, {Eigen::Vector3d::Zero(), -std::numeric_limits<double>::infinity(), nlopt::FAILURE,
+           false, true, 0});
   std::vector<std::exception_ptr> errors(ns);
 #pragma omp parallel for schedule(dynamic, 1) if (ns > 1 && explore.size() < lapack::kSerialSize)
   for (int k = 0; k < ns; ++k) {
@@ -349,39 +435,51 @@ Optimum fit_box(const Likelihood& lik, const Likelihood& explore, bool subsample
   for (int k = 0; k < ns; ++k) {
     if (errors[k]) std::rethrow_exception(errors[k]);
     evaluations += runs[k].evaluations;
-    if (!runs[k].failed && runs[k].ll > best.ll) best = runs[k];
   }
-  if (subsampled && !best.failed) best.ll = lik.profiled(best.theta);
-  if (best.failed) {
+  std::vector<int> representatives;
+  const std::vector<int> basins = distinct_runs<3>(runs, 0, representatives);
+  if (basins.empty()) {
+    // Every gradient-based start failed: derivative-free from the first start.
     message += " gradient-based starts failed;";
-  } else {
-    detail::BoxMaximum r = local_opt(lik, nlopt::LD_LBFGS, best.theta, llo, lhi,
+    detail::BoxMaximum r = local_opt(lik, nlopt::LN_BOBYQA, clip(starts[0], llo, lhi), llo, lhi,
                                      opt.max_evaluations, opt.xtol_rel);
     evaluations += r.evaluations;
-    if (!r.failed && r.ll >= best.ll) best = r;
+    Optimum out;
+    if (r.failed) return out;
+    Eigen::Vector3d g;
+    out.ll = lik.profiled(r.theta, &g);
+    out.theta = r.theta;
+    out.grad = g;
+    lik.profiled(r.theta, nullptr, &out.trend);
+    out.failed = false;
+    optimizer = "LN_BOBYQA";
+    message += " derivative-free fallback used;";
+    return out;
   }
-  Eigen::Vector3d g;
-  double ll = best.failed ? -std::numeric_limits<double>::infinity() : lik.profiled(best.theta, &g);
-  if (best.failed || projected_gradient_norm(g, best.theta, llo, lhi) > 1e-3) {
-    // Derivative-free fallback from the best point so far.
-    const Eigen::Vector3d from = best.failed ? clip(starts[0], llo, lhi) : best.theta;
-    detail::BoxMaximum r = local_opt(lik, nlopt::LN_BOBYQA, from, llo, lhi,
-                                     opt.max_evaluations, opt.xtol_rel);
-    evaluations += r.evaluations;
-    if (!r.failed && (best.failed || r.ll > best.ll)) {
-      best = r;
-      optimizer = "LN_BOBYQA";
-      message += " derivative-free fallback used;";
+  const int nb = static_cast<int>(basins.size());
+  std::vector<BoxPolish> polished(nb);
+  errors.assign(nb, nullptr);
+#pragma omp parallel for schedule(dynamic, 1) if (nb > 1 && lik.size() < lapack::kSerialSize)
+  for (int b = 0; b < nb; ++b) {
+    try {
+      polished[b] = polish_box(lik, runs[basins[b]], subsampled, llo, lhi, opt);
+    } catch (...) {
+      errors[b] = std::current_exception();
     }
-    if (!best.failed) ll = lik.profiled(best.theta, &g);
   }
-  Optimum out;
-  if (best.failed) return out;
-  out.theta = best.theta;
-  out.ll = ll;
-  out.grad = g;
-  lik.profiled(best.theta, nullptr, &out.trend);
-  out.failed = false;
+  std::vector<Optimum> optima;
+  for (int b = 0; b < nb; ++b) {
+    if (errors[b]) std::rethrow_exception(errors[b]);
+    evaluations += polished[b].evaluations;
+    optima.push_back(polished[b].optimum);
+  }
+  const int w = best_polished(optima, [&](int b) { return runs[basins[b]].ll; });
+  if (polished[w].derivative_free) {
+    optimizer = "LN_BOBYQA";
+    message += " derivative-free fallback used;";
+  }
+  Optimum out = optima[w];
+  out.run = basins[w];
   return out;
 }
 
@@ -477,21 +575,63 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
       !(!runs[0].failed &&
         settled(std::exp(runs[0].theta(0)), std::exp(runs[0].theta(1)), spacing)))
     explore_the_rest();
-  Optimum best = bound_first ? Optimum{}
-                             : polish_concentrated(lik, explore, runs, llo, lhi, opt, evaluations);
-  if (screen && runs.size() == 1 && !best.failed &&
-      !settled(std::exp(best.theta(1)), std::exp(best.theta(2) - best.theta(0)), spacing)) {
-    explore_the_rest();
-    if (best_run(runs) != best.run)
-      best = polish_concentrated(lik, explore, runs, llo, lhi, opt, evaluations);
+  // Every distinct explored basin is polished (polished[k] for runs[k]; a run whose
+  // exploration failed, or in the basin of one that explored at least as high, is skipped).
+  std::vector<Optimum> polished;
+  std::vector<int> representatives;  // the runs polished
+  bool needs_box = bound_first;
+  const auto polish_new_runs = [&] {
+    const std::size_t from = polished.size();
+    polished.resize(runs.size());
+    const std::vector<int> todo = distinct_runs<2>(runs, from, representatives);
+    const int nt = static_cast<int>(todo.size());
+    std::vector<int> evals(nt, 0);
+    std::vector<std::exception_ptr> errors(nt);
+#pragma omp parallel for schedule(dynamic, 1) if (nt > 1 && lik.size() < lapack::kSerialSize)
+    for (int t = 0; t < nt; ++t) {
+      try {
+        polished[todo[t]] =
+            polish_concentrated(lik, explore, runs[todo[t]], llo, lhi, opt, evals[t]);
+      } catch (...) {
+        errors[t] = std::current_exception();
+      }
+    }
+    for (int t = 0; t < nt; ++t) {
+      if (errors[t]) std::rethrow_exception(errors[t]);
+      evaluations += evals[t];
+      polished[todo[t]].run = todo[t];
+      if (polished[todo[t]].failed) needs_box = true;  // a basin at a bound, or Newton failed
+    }
+  };
+  if (!bound_first) {
+    polish_new_runs();
+    if (screen && runs.size() == 1 && !polished[0].failed &&
+        !settled(std::exp(polished[0].theta(1)),
+                 std::exp(polished[0].theta(2) - polished[0].theta(0)), spacing)) {
+      explore_the_rest();
+      polish_new_runs();
+    }
   }
   const int n_used = static_cast<int>(runs.size());
-  const bool fast = !best.failed;
-  // Optima at a bound: the box search from every start, as before the fast path (its
-  // results, which the online learning's missions depend on, stay as they were).
-  if (!fast)
-    best = fit_box(lik, explore, sub != nullptr, starts, llo, lhi, opt, evaluations, optimizer,
-                   message);
+  const int winner = best_polished(polished, [&](int k) { return runs[k].ll; });
+  Optimum best = winner >= 0 ? polished[winner] : Optimum{};
+  if (best.failed) needs_box = true;
+  bool fast = !best.failed;
+  // Basins at a bound: the box search from every start (as before the fast path: its
+  // results, which the online learning's missions depend on, stay as they were); it wins
+  // over the fast path's best only by more than that optimum's rounding.
+  if (needs_box) {
+    std::string box_optimizer = optimizer, box_message;
+    Optimum box = fit_box(lik, explore, sub != nullptr, starts, llo, lhi, opt, evaluations,
+                          box_optimizer, box_message);
+    if (!box.failed &&
+        (best.failed || box.ll > best.ll + kSameOptimum * std::max(1.0, std::abs(best.ll)))) {
+      best = box;
+      fast = false;
+      optimizer = box_optimizer;
+      message += box_message;
+    }
+  }
   if (best.failed)
     throw std::domain_error("maximum likelihood failed from every start: the covariance was "
                             "never positive definite; check for duplicate positions");

@@ -155,12 +155,17 @@ class ChannelModel:
         ``"wls"``: the authors' estimator (OLS path loss, weighted least squares of the
         binned residual correlation).
     n_starts : int
-        MLE starting points.
+        MLE starting points. Every start that runs is polished on all the data (starts
+        that explored into one basin once, from the best explored point), and the best
+        polished optimum wins (optima within 1e-9 of it, relative, count as one: of those,
+        the best explored): more starts never end at a lower log-likelihood, to that
+        tolerance.
     screen_starts : bool
         Run the MLE starts beyond the first only where they were measured to pay: when the
         first start's optimum is at a bound of zeta2 or omega2, nugget-dominated
         (omega2 / (zeta2 + omega2) >= 0.25) or shorter-ranged than the samples' median
         nearest-neighbour distance (``bench/bench_multistart.py``). ``False``: always all.
+        The screen decides how many starts run, never which polished one wins.
     start : ChannelParams, optional
         A warm start for the MLE: its zeta2, beta, omega2 are the first starting point
         (e.g. the previous fit when samples were added); ``n_starts=1`` then starts only there.

@@ -250,8 +250,8 @@ def test_user_bounds_bind_with_a_warning(paper_samples, paper_fit, ref):
 
 
 # -- which starts run -------------------------------------------------------------------
-def _field_samples(beta: float, omega2: float, seed: int):
-    p = cf.ChannelParams(K_PL=60.0, n_PL=2.0, zeta2=20.0, beta=beta, omega2=omega2)
+def _field_samples(beta: float, omega2: float, seed: int, zeta2: float = 20.0):
+    p = cf.ChannelParams(K_PL=60.0, n_PL=2.0, zeta2=zeta2, beta=beta, omega2=omega2)
     grid = cf.Grid(size=(100.0, 100.0), cell=0.5)
     truth = cf.simulate_channel(grid, p, base=(10.0, 10.0), base_height=0.5, seed=1000 + seed)
     return truth.sample(n=200, seed=seed)
@@ -262,6 +262,47 @@ def _fit(X, y, **options):
     return _core.fit_mle(X, y, base, _core.MleOptions(**options))
 
 
+def _nesting_tolerance(ll: float) -> float:
+    """How far a search with more starts may end below one with fewer, in log-likelihood.
+
+    The candidates nest exactly (each start's polish depends on that start alone), so the
+    slack is only where two candidates are taken as one: a start whose explored point lies
+    in an earlier start's basin is not polished again, and the box search's optimum replaces
+    the fast path's only when higher by more than 1e-9 of |ll|. Both polishes stop within
+    about 5e-9 of their maximum (Newton: a step gain g'd below 1e-8; L-BFGS: xtol_rel
+    1e-8, ftol_abs 1e-10), hence 1e-9 |ll| + 1e-8, doubled for the two stops."""
+    return 2 * (1e-9 * abs(ll) + 1e-8)
+
+
+#: Fields of bench/bench_multistart.py's survey (zeta2, beta, omega2) x seeds, among them the
+#: two where the first start alone ends in a worse basin (beta = 2, seed 3; beta = 1, seed 33).
+MULTISTART_SURVEY = [
+    (20.0, 50.0, 0.5, 0),
+    (20.0, 50.0, 0.5, 1),
+    (20.0, 2.0, 0.5, 3),
+    (20.0, 2.0, 0.5, 7),
+    (20.0, 5.0, 0.5, 2),
+    (20.0, 10.0, 0.5, 4),
+    (20.0, 2.0, 5.0, 5),
+    (10.0, 5.0, 10.0, 6),
+    (20.0, 20.0, 20.0, 8),
+    (20.0, 1.0, 2.0, 33),
+    (20.0, 1.0, 2.0, 9),
+]
+
+
+@pytest.mark.parametrize(("zeta2", "beta", "omega2", "seed"), MULTISTART_SURVEY)
+def test_more_starts_never_end_lower(zeta2, beta, omega2, seed):
+    """Every start ran >= the screened starts >= one start, in log-likelihood."""
+    X, y = _field_samples(beta, omega2, seed, zeta2=zeta2)
+    one = _fit(X, y, n_starts=1).report.log_likelihood
+    screened = _fit(X, y, n_starts=4).report.log_likelihood
+    every = _fit(X, y, n_starts=4, screen_starts=False).report.log_likelihood
+    tol = _nesting_tolerance(every)
+    assert every >= screened - tol, (every, screened, one)
+    assert screened >= one - tol, (every, screened, one)
+
+
 @pytest.mark.parametrize(
     ("beta", "omega2", "seed"),
     [(2.0, 0.5, 3), (1.0, 2.0, 33)],
@@ -269,13 +310,15 @@ def _fit(X, y, **options):
 )
 def test_screened_starts_still_find_the_better_basin(beta, omega2, seed):
     """Two short-beta fields (from bench/bench_multistart.py's survey) where the first start
-    alone ends in a worse basin: the screen sees it and runs the other starts."""
+    alone ends in a worse basin: the screen sees it and runs the other starts, and ends where
+    every start ends (both polish every basin their starts explored)."""
     X, y = _field_samples(beta, omega2, seed)
     one = _fit(X, y, n_starts=1)
     screened = _fit(X, y, n_starts=4)
     every = _fit(X, y, n_starts=4, screen_starts=False)
     assert screened.report.log_likelihood > one.report.log_likelihood + 0.3
-    assert screened.report.log_likelihood == pytest.approx(every.report.log_likelihood, abs=1e-8)
+    tol = _nesting_tolerance(every.report.log_likelihood)
+    assert screened.report.log_likelihood == pytest.approx(every.report.log_likelihood, abs=tol)
     assert "from 4 of 4 starts" in screened.report.message
 
 
