@@ -6,6 +6,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <optional>
@@ -172,6 +174,45 @@ void register_modes(py::module_& m) {
       .finalize();
 }
 
+// Mission::advance with Ctrl-C noticed: the steps run with the GIL released in slices of at
+// most about kSlice of wall time; between two slices the GIL is taken back and Python's
+// signal handlers run (PyErr_CheckSignals, which does nothing outside the main thread), so a
+// KeyboardInterrupt ends the call there, after whole steps (the mission stays consistent and
+// may be advanced again). The slices run the same steps in the same order as one call:
+// Mission::advance(a) then advance(b) is advance(a + b) whenever the first raises no event.
+// Within a slice, advance runs batches of steps that double while they are fast, so that the
+// clock is read rarely on cheap steps.
+constexpr std::chrono::milliseconds kSlice{50};
+
+std::vector<Event> advance_interruptible(Mission& self, std::int64_t max_steps) {
+  // 0: records the first history row only; < 0: the core's error.
+  if (max_steps <= 0) return released([&] { return self.advance(max_steps); });
+  using Clock = std::chrono::steady_clock;
+  std::int64_t left = max_steps, batch = 1;
+  for (;;) {
+    bool sliced = false;
+    std::vector<Event> ev = released([&] {
+      const Clock::time_point until = Clock::now() + kSlice;
+      for (;;) {
+        const std::int64_t n = std::min(left, batch);
+        const Clock::time_point t0 = Clock::now();
+        std::vector<Event> e = self.advance(n);
+        if (!e.empty()) return e;
+        left -= n;
+        if (left == 0) return e;
+        const Clock::time_point t1 = Clock::now();
+        if (t1 - t0 < kSlice / 16 && batch < (std::int64_t{1} << 20)) batch *= 2;
+        if (t1 >= until) {
+          sliced = true;
+          return e;
+        }
+      }
+    });
+    if (!sliced) return ev;
+    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+  }
+}
+
 }  // namespace
 
 void register_mission(py::module_& m) {
@@ -328,7 +369,7 @@ void register_mission(py::module_& m) {
       .def(
           "advance",
           [](Mission& self, std::int64_t max_steps) {
-            const std::vector<Event> ev = released([&] { return self.advance(max_steps); });
+            const std::vector<Event> ev = advance_interruptible(self, max_steps);
             py::list out;
             for (const Event& e : ev) out.append(py::make_tuple(e.robot, event_name(e.kind)));
             return out;
@@ -336,7 +377,9 @@ void register_mission(py::module_& m) {
           py::arg("max_steps"),
           "Run steps until one raises events (returned as [(robot, kind)], kind one of "
           "EVENT_KINDS: 'stalled', 'arrived', 'gradient', 'wait_check', 'samples', 'end'; robot "
-          "-1 for 'end') or max_steps ran ([])")
+          "-1 for 'end') or max_steps ran ([]). The GIL is released while the steps run and "
+          "taken back about every 50 ms to run Python's signal handlers: Ctrl-C raises "
+          "KeyboardInterrupt after whole steps (the mission may be advanced again)")
       .def("history", [](const Mission& self) {
         const History& h = self.history();
         const auto T = static_cast<py::ssize_t>(h.rows());

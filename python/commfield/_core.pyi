@@ -912,7 +912,7 @@ class Mission:
         ...
     def advance(self, max_steps: typing.SupportsInt | typing.SupportsIndex) -> list:
         """
-        Run steps until one raises events (returned as [(robot, kind)], kind one of EVENT_KINDS: 'stalled', 'arrived', 'gradient', 'wait_check', 'samples', 'end'; robot -1 for 'end') or max_steps ran ([])
+        Run steps until one raises events (returned as [(robot, kind)], kind one of EVENT_KINDS: 'stalled', 'arrived', 'gradient', 'wait_check', 'samples', 'end'; robot -1 for 'end') or max_steps ran ([]). The GIL is released while the steps run and taken back about every 50 ms to run Python's signal handlers: Ctrl-C raises KeyboardInterrupt after whole steps (the mission may be advanced again)
         """
     def blocked(self, i: typing.SupportsInt | typing.SupportsIndex, j: typing.SupportsInt | typing.SupportsIndex) -> bool:
         """
