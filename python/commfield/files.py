@@ -1,6 +1,7 @@
 """Files commfield writes: atomic replacement and the CF-1.8 description of a Dataset.
 
-Two concerns, both below every other module (this one imports nothing from commfield):
+Two concerns, both below every other module (this one imports nothing from commfield
+but the test hook :mod:`commfield._phases`):
 
 - :func:`atomic_write` writes a file under a temporary name in the target's directory,
   flushes and fsyncs it, renames it over the target (:func:`os.replace`, atomic on POSIX
@@ -28,6 +29,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ._phases import checkpoint
 
 __all__ = [
     "CF_CONVENTIONS",
@@ -147,7 +150,8 @@ def atomic_write(path: str | os.PathLike[str], write_fn: Callable[[Path], Any]) 
     -----
     Order of operations: remove stale temporaries of ``path``; ``write_fn(tmp)``; fsync
     ``tmp``; :func:`os.replace` ``tmp`` onto ``path``; fsync the directory. A SIGKILL or
-    power loss at any point leaves either the old ``path`` or the new one.
+    power loss at any point leaves either the old ``path`` or the new one; an exception
+    (a KeyboardInterrupt too) before the rename leaves the old ``path`` and no temporary.
     """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
@@ -159,6 +163,7 @@ def atomic_write(path: str | os.PathLike[str], write_fn: Callable[[Path], Any]) 
         write_fn(tmp)
         if not tmp.is_file():
             raise RuntimeError(f"atomic_write: the writer of {str(p)!r} did not create {tmp.name}")
+        checkpoint(f"write:{p.name}")  # the test hook's phase (commfield._phases)
         _fsync_file(tmp)
         os.replace(tmp, p)
         _fsync_dir(p.parent)

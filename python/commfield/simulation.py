@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ._phases import checkpoint
 from .online import OnlineLearner
 from .record import LoopStats, Run, load_run, make_dataset
 from .registry import get_strategy
@@ -80,11 +81,15 @@ def drive(
     n_events = n_decisions = 0
     done = 0
     next_tick = tick
+    first = True
     t0 = _time.perf_counter()
     try:
         while True:
             events = mission.advance(_steps_to_stop(chunk, done, tick, next_tick, learner))
             done = int(mission.step())
+            if first:
+                first = False
+                _phase_checkpoints(mission, done)
             if bar is not None:
                 bar.update(done - bar.n)
             if any(kind == "end" for _, kind in events):
@@ -104,6 +109,13 @@ def drive(
         if bar is not None:
             bar.close()
     return LoopStats(_time.perf_counter() - t0, n_events, n_decisions)
+
+
+def _phase_checkpoints(mission: Any, done: int) -> None:
+    """The mission loop's phases of the test hook (:mod:`commfield._phases`), after the
+    kernel's first ``advance`` (``done`` steps): "kernel" once it runs again, "mission" now."""
+    checkpoint("kernel", ready=lambda: int(mission.step()) > done)
+    checkpoint("mission")
 
 
 def _progress_bar(n_steps: int) -> Any:

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
+from ._phases import checkpoint
 from .channel import ChannelParams, ChannelTruth, simulate_channel
 from .fields import make_field
 from .grid import Grid
@@ -90,6 +91,7 @@ def build_world(scenario: Scenario, field: Any = None) -> World:
     """
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a commfield.Scenario, got {type(scenario).__name__}")
+    checkpoint("world")
     sc = scenario
     seeds = sc.seeds()
     grid = Grid(size=sc.workspace.size, cell=sc.workspace.cell, origin=sc.workspace.origin)
@@ -278,6 +280,7 @@ def _fit(
     obstacles: Obstacles | None = None,
 ) -> tuple[ChannelModel, list[str]]:
     """The channel model of ``learning.method`` on the samples, and the fit's warnings."""
+    checkpoint("fit")
     ch = sc.channel
     aware = model_options(sc, obstacles)
     with warnings.catch_warnings(record=True) as caught:

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .._phases import checkpoint
 from ..files import atomic_write_text
 from .figures import add_figure_arguments
 
@@ -60,6 +61,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     atomic_write_text(out / "scenario.toml", sc.to_toml())
     written = [nc, out / "scenario.toml"]
     if not args.no_figures:
+        checkpoint("figures")
         from ..plotting import plot_run
 
         written += plot_run(r.dataset, out, format=args.format, dpi=args.dpi)

@@ -20,8 +20,9 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from .._phases import checkpoint
 from ..scenario import Scenario
-from .interrupt import children_ignore_sigint, quiet_shutdown, quiet_workers
+from .interrupt import children_block_sigint, quiet_shutdown, quiet_workers
 from .results import (
     ResultStore,
     SweepLock,
@@ -140,7 +141,8 @@ def _dask_client(workers: int | None, scheduler: str | None, client: Any) -> Ite
     """A distributed.Client: the one given, one to a scheduler, or one to a new LocalCluster.
 
     A new LocalCluster's workers ignore Ctrl-C, and its shutdown after Ctrl-C is quiet
-    (:mod:`.interrupt`).
+    (:mod:`.interrupt`); a Ctrl-C while it starts is raised once it has started, and it
+    is closed.
     """
     if client is not None:
         yield client
@@ -154,23 +156,28 @@ def _dask_client(workers: int | None, scheduler: str | None, client: Any) -> Ite
         finally:
             c.close()
         return
-    with children_ignore_sigint():
-        cluster = LocalCluster(
-            n_workers=workers or _default_workers(),
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",  # any free port: None would take 8787, maybe in use
-        )
-    c = Client(cluster)
+    cluster: Any = None
+    local: Any = None
     try:
-        quiet_workers(c)
-        yield c
+        with children_block_sigint():
+            cluster = LocalCluster(
+                n_workers=workers or _default_workers(),
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",  # any free port: None would take 8787, maybe in use
+            )
+            checkpoint("sweep.cluster")
+        local = Client(cluster)
+        quiet_workers(local)
+        yield local
     except KeyboardInterrupt:
         quiet_shutdown()
         raise
     finally:
-        c.close()
-        cluster.close()
+        if local is not None:
+            local.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def _group_runs(runs: Sequence[RunSpec]) -> list[list[RunSpec]]:
@@ -252,8 +259,12 @@ class _Dispatch:
     def run(self, bar: Any) -> int:
         """Submit and collect every group; returns the number of failed runs."""
         self.top_up()
+        first = True
         for fut in self.completed:
             n = self.collect(fut)
+            if first:
+                first = False
+                checkpoint("sweep.workers")
             if bar is not None:
                 bar.update(n)
             self.res.maybe_merge()
@@ -336,6 +347,7 @@ def _run_locked(
     todo = [r for r in spec.runs if not res.done(r.run_id)]
     _announce(spec, res, len(todo), say)
     if todo:
+        checkpoint("sweep.start")
         failures = _execute(spec, res, todo, _nc_dir(out, keep_runs), *where, progress)
         if failures:
             say(f"  {failures} run(s) failed; tracebacks in {res.failed_dir} (rerun to retry them)")
@@ -393,6 +405,7 @@ def run_sweep(
     finally:
         lock.release()
     if summary and len(table) > 0:
+        checkpoint("sweep.summary")
         s = summarize(outp)
         say(s.text)
         say("wrote " + ", ".join(str(p) for p in s.paths))
