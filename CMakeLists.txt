@@ -56,7 +56,9 @@ if(COMMFIELD_PYTHON)
   find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)
   file(GLOB COMMFIELD_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.cpp)
-  pybind11_add_module(_core ${COMMFIELD_BINDING_SOURCES})
+  # NO_EXTRAS: no link-time optimisation (the bindings hold no numerics; LTO only slowed
+  # the link) and no strip.
+  pybind11_add_module(_core NO_EXTRAS ${COMMFIELD_BINDING_SOURCES})
   target_link_libraries(_core PRIVATE commfield_core)
   target_compile_options(_core PRIVATE ${COMMFIELD_WARNINGS})
   target_compile_definitions(_core PRIVATE COMMFIELD_VERSION="${PROJECT_VERSION}")

@@ -7,7 +7,9 @@ VENV := .venv
 PY := $(VENV)/bin/python
 DEPS := $(VENV)/.deps-installed
 INSTALLED := $(VENV)/.commfield-installed
-CTEST_DIR := build/ctest
+# One build tree for the Python module, the C++ tests and the benchmark: the core is
+# compiled once (the editable install builds every target; ctest runs in the same tree).
+BUILD_DIR := build/py
 SOURCES := $(shell find cpp bindings python -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.pyi' \) 2>/dev/null) \
            CMakeLists.txt pyproject.toml
 OUT ?= out
@@ -27,13 +29,14 @@ $(DEPS): scripts/bootstrap.sh requirements-dev.txt
 	touch $@
 
 # Editable install: Python sources are live, the compiled module is rebuilt when C++ changes.
-$(INSTALLED): $(DEPS) $(SOURCES)
-	mkdir -p build && flock build/.lock $(PY) -m pip install -q --no-build-isolation --no-deps -e .
+# The same build compiles the C++ tests and the benchmark (COMMFIELD_TESTS, COMMFIELD_BENCH).
+TEST_SOURCES := $(shell find tests/cpp bench -type f \( -name '*.cpp' -o -name '*.hpp' \) 2>/dev/null)
+$(INSTALLED): $(DEPS) $(SOURCES) $(TEST_SOURCES)
+	mkdir -p build && flock build/.lock $(PY) -m pip install -q --no-build-isolation --no-deps \
+	  -Cbuild-dir=$(BUILD_DIR) -Ccmake.define.COMMFIELD_TESTS=ON -Ccmake.define.COMMFIELD_BENCH=ON -e .
 	touch $@
 
-cpp-tests: $(DEPS)
-	mkdir -p build && flock build/.lock-ctest bash -c '$(VENV)/bin/cmake -S . -B $(CTEST_DIR) -G Ninja \
-	  -DCOMMFIELD_TESTS=ON -DCOMMFIELD_BENCH=ON >/dev/null && $(VENV)/bin/cmake --build $(CTEST_DIR)'
+cpp-tests: $(INSTALLED)
 
 # AddressSanitizer + UBSan over the whole suite (C++ tests and the Python module).
 sanitize: $(DEPS)

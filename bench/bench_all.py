@@ -565,7 +565,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--bench-binary",
         type=Path,
-        default=ROOT / "build" / "ctest" / "commfield_bench",
+        default=ROOT / "build" / "py" / "commfield_bench",
         help="the C++ benchmark (make cpp-tests builds it)",
     )
     ap.add_argument(
