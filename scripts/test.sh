@@ -5,7 +5,7 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 status=0
-(cd build/ctest && ctest --output-on-failure -j2) || status=1
+(cd build/py && ctest --output-on-failure -j2) || status=1
 LINT_PATHS=(python tests bench examples scripts)
 .venv/bin/ruff check "${LINT_PATHS[@]}" || status=1
 .venv/bin/ruff format --check "${LINT_PATHS[@]}" || status=1
