@@ -152,6 +152,19 @@ Eigen::Vector3d clip(const Eigen::Vector3d& v, const Eigen::Vector3d& lo, const 
   return v.cwiseMax(lo).cwiseMin(hi);
 }
 
+// f(0), ..., f(n - 1), in parallel over the cores when `parallel` and n > 1, else in this
+// thread outside any parallel region (so that the BLAS and the likelihood's own loops
+// inside f may use every core). f must not throw.
+template <class F>
+void for_each_index(int n, bool parallel, const F& f) {
+  if (parallel && n > 1) {
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int k = 0; k < n; ++k) f(k);
+  } else {
+    for (int k = 0; k < n; ++k) f(k);
+  }
+}
+
 }  // namespace
 
 namespace {
@@ -459,14 +472,13 @@ Optimum fit_box(const Likelihood& lik, const Likelihood& explore, bool subsample
   const int nb = static_cast<int>(basins.size());
   std::vector<BoxPolish> polished(nb);
   errors.assign(nb, nullptr);
-#pragma omp parallel for schedule(dynamic, 1) if (nb > 1 && lik.size() < lapack::kSerialSize)
-  for (int b = 0; b < nb; ++b) {
+  for_each_index(nb, lik.size() < lapack::kSerialSize, [&](int b) {
     try {
       polished[b] = polish_box(lik, runs[basins[b]], subsampled, llo, lhi, opt);
     } catch (...) {
       errors[b] = std::current_exception();
     }
-  }
+  });
   std::vector<Optimum> optima;
   for (int b = 0; b < nb; ++b) {
     if (errors[b]) std::rethrow_exception(errors[b]);
@@ -587,15 +599,14 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
     const int nt = static_cast<int>(todo.size());
     std::vector<int> evals(nt, 0);
     std::vector<std::exception_ptr> errors(nt);
-#pragma omp parallel for schedule(dynamic, 1) if (nt > 1 && lik.size() < lapack::kSerialSize)
-    for (int t = 0; t < nt; ++t) {
+    for_each_index(nt, lik.size() < lapack::kSerialSize, [&](int t) {
       try {
         polished[todo[t]] =
             polish_concentrated(lik, explore, runs[todo[t]], llo, lhi, opt, evals[t]);
       } catch (...) {
         errors[t] = std::current_exception();
       }
-    }
+    });
     for (int t = 0; t < nt; ++t) {
       if (errors[t]) std::rethrow_exception(errors[t]);
       evaluations += evals[t];
