@@ -4,6 +4,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <memory>
 #include <optional>
 #include <string>
@@ -92,6 +93,47 @@ void def_fields(py::class_<T, Options...>& cls) {
 using OptionalCovariates = std::optional<std::shared_ptr<TrendCovariates>>;
 inline std::shared_ptr<const TrendCovariates> covariates_of(const OptionalCovariates& c) {
   return c ? std::shared_ptr<const TrendCovariates>(*c) : nullptr;
+}
+
+// ------------------------------------------------------------------------------- arguments
+
+/// Unless log-parameters (theta = log(zeta2, beta, omega2), eta = log(beta, omega2 / zeta2))
+/// are numbers whose exp is finite (entries <= 709), with beta's (entry `beta`) positive
+/// (entry >= -745): "name = what must be ..., got (...)". An entry of -inf is a variance of
+/// 0 (no nugget), allowed.
+template <class V>
+std::string tuple_text(const V& v) {
+  std::string s;
+  for (Eigen::Index k = 0; k < v.size(); ++k)
+    s += (k ? ", " : "") + py::str(py::float_(v(k))).cast<std::string>();
+  return "(" + s + ")";
+}
+
+template <class V>
+void require_log_parameters(const V& v, const char* name, const char* what, Eigen::Index beta) {
+  bool good = true;
+  for (Eigen::Index k = 0; k < v.size(); ++k) {
+    const double e = std::exp(v(k));
+    good = good && !std::isnan(v(k)) && std::isfinite(e) && (k != beta || e > 0.0);
+  }
+  if (good) return;
+  throw py::value_error(std::string(name) + " = " + what +
+                        " must be numbers of at most 709 (exp(entry) finite), beta's at least "
+                        "-745 (beta > 0), got " + tuple_text(v));
+}
+
+/// A log-likelihood, unless it is NaN (a covariance beyond double range for the samples):
+/// "the log-likelihood at `at` is NaN: ...", never a NaN returned.
+inline double log_likelihood(double v, const std::string& at) {
+  if (!std::isnan(v)) return v;
+  throw py::value_error("the log-likelihood at " + at + " is NaN: the covariance is beyond "
+                        "the range a double holds for these samples (variances far too small "
+                        "or too large for the values y)");
+}
+inline std::string params_text(const ChannelParams& p) {
+  return "zeta2 = " + py::str(py::float_(p.zeta2)).cast<std::string>() +
+         ", beta = " + py::str(py::float_(p.beta)).cast<std::string>() +
+         ", omega2 = " + py::str(py::float_(p.omega2)).cast<std::string>();
 }
 
 // ------------------------------------------------------------------------------- calls

@@ -11,6 +11,7 @@
 #include "commfield/likelihood.hpp"
 #include "commfield/sparse.hpp"
 #include "commfield/trend.hpp"
+#include "commfield/validation.hpp"
 #include "common.hpp"
 
 namespace py = pybind11;
@@ -33,19 +34,23 @@ void register_likelihoods(py::module_& m) {
       .def(
           "profiled",
           [](const Likelihood& l, const Eigen::Vector3d& theta) {
+            bindings::require_log_parameters(theta, "theta", "log(zeta2, beta, omega2)", 1);
             Eigen::Vector3d g;
             Vector t;
             const double v = released([&] { return l.profiled(theta, &g, &t); });
-            return py::make_tuple(v, g, t);
+            return py::make_tuple(
+                bindings::log_likelihood(v, "theta = " + bindings::tuple_text(theta)), g, t);
           },
           py::arg("theta"),
           "(loglik, grad, trend (K_PL, n_PL, c...)) at theta = log(zeta2, beta, omega2)")
       .def(
           "concentrated",
           [](const Likelihood& l, const Eigen::Vector2d& eta, int order) {
+            bindings::require_log_parameters(eta, "eta", "log(beta, omega2 / zeta2)", 0);
             const ConcentratedPoint c = released([&] { return l.concentrated(eta, order); });
             py::dict d;
-            d["log_likelihood"] = c.log_likelihood;
+            d["log_likelihood"] =
+                bindings::log_likelihood(c.log_likelihood, "eta = " + bindings::tuple_text(eta));
             d["zeta2"] = c.zeta2;
             d["trend"] = c.trend;
             d["gradient"] = c.gradient;
@@ -62,7 +67,7 @@ void register_likelihoods(py::module_& m) {
           [](const Likelihood& l, const ChannelParams& p) {
             Vector g;
             const double v = released([&] { return l.full(p, &g); });
-            return py::make_tuple(v, g);
+            return py::make_tuple(bindings::log_likelihood(v, bindings::params_text(p)), g);
           },
           py::arg("params"), "(loglik, grad in K_PL, n_PL, c..., zeta2, beta, omega2)")
       .def(
@@ -83,17 +88,31 @@ void register_likelihoods(py::module_& m) {
       .def(
           "profiled",
           [](const SparseLikelihood& l, const Eigen::Vector3d& theta) {
+            bindings::require_log_parameters(theta, "theta", "log(zeta2, beta, omega2)", 1);
             Eigen::Vector2d t;
             Eigen::Matrix2d c;
             const double v = released([&] { return l.profiled(theta, &t, &c); });
-            return py::make_tuple(v, t, c);
+            return py::make_tuple(
+                bindings::log_likelihood(v, "theta = " + bindings::tuple_text(theta)), t, c);
           },
           py::arg("theta"),
           "(loglik, trend, trend covariance) at theta = log(zeta2, beta, omega2)")
-      .def("full", &SparseLikelihood::full, py::arg("params"),
-           py::call_guard<py::gil_scoped_release>(), "log-likelihood at all five parameters");
+      .def(
+          "full",
+          [](const SparseLikelihood& l, const ChannelParams& p) {
+            const double v = released([&] { return l.full(p); });
+            return bindings::log_likelihood(v, bindings::params_text(p));
+          },
+          py::arg("params"), "log-likelihood at all five parameters");
 
-  m.def("wendland_taper", &wendland_taper, py::arg("h"), py::arg("theta"),
+  m.def(
+      "wendland_taper",
+      [](double h, double theta) {
+        require_nonnegative("h", h);
+        require_positive("theta", theta);
+        return wendland_taper(h, theta);
+      },
+      py::arg("h"), py::arg("theta"),
         "Wendland's taper (1 - h/theta)_+^4 (1 + 4 h/theta)");
   m.def("suggest_taper_range", &suggest_taper_range, py::arg("X"), py::arg("n_neighbours"),
         py::call_guard<py::gil_scoped_release>(),

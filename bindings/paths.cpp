@@ -11,6 +11,7 @@
 #include "commfield/mission.hpp"
 #include "commfield/paths.hpp"
 #include "commfield/sensing.hpp"
+#include "commfield/validation.hpp"
 #include "common.hpp"
 
 namespace py = pybind11;
@@ -84,6 +85,8 @@ void register_paths(py::module_& m) {
       "segment_free",
       [](const Grid& g, const py::object& blocked, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
         const BoolMap bl = mask(blocked, g, "blocked");
+        require_point("a", a.x(), a.y());
+        require_point("b", b.x(), b.y());
         return segment_free(g, bl, a, b);
       },
       py::arg("grid"), py::arg("blocked"), py::arg("a"), py::arg("b"),
@@ -93,9 +96,7 @@ void register_paths(py::module_& m) {
       [](const Grid& g, const SensingConfig& sensing, const Eigen::Vector2d& xi,
          const py::object& blocked) {
         sensing.validate();
-        if (!xi.allFinite())
-          throw py::value_error("xi must be a finite point, got (" + std::to_string(xi.x()) +
-                                ", " + std::to_string(xi.y()) + ")");
+        require_point("xi", xi.x(), xi.y());
         std::shared_ptr<const BoolMap> occ;
         if (!blocked.is_none() && sensing.occlusion)
           occ = std::make_shared<const BoolMap>(mask(blocked, g, "blocked"));

@@ -24,9 +24,20 @@ void ChannelParams::validate() const {
 }
 
 void Base::validate() const {
-  if (!std::isfinite(x) || !std::isfinite(y))
-    throw std::invalid_argument("base position must be finite");
-  require_nonnegative("base_height", height);
+  require_point("base position", x, y);
+  require_height("base_height", height);
+}
+
+void Base::check_points(const PointsRef& p, const char* name) const {
+  for (Eigen::Index i = 0; i < p.rows(); ++i)
+    if (!(dist2(p(i, 0), p(i, 1)) > 0.0)) {
+      std::ostringstream m;
+      m << name << " row " << i << " = (" << p(i, 0) << ", " << p(i, 1)
+        << ") is at the base antenna (" << x << ", " << y << ") of height " << height
+        << ": the path-loss trend -10 n_PL log10(distance) is undefined at distance 0; use a "
+           "positive base_height or leave out that point";
+      throw std::invalid_argument(m.str());
+    }
 }
 
 double Base::gamma2(double px, double py) const {

@@ -8,8 +8,11 @@
 namespace commfield {
 
 void require_threshold(double threshold) {
-  if (!std::isfinite(threshold))
-    throw std::invalid_argument("threshold must be a finite SNR in dB");
+  if (!std::isfinite(threshold)) {
+    std::ostringstream s;
+    s << "threshold must be a finite SNR in dB, got " << threshold;
+    throw std::invalid_argument(s.str());
+  }
 }
 
 void require_spread(double spread) {

@@ -80,6 +80,9 @@ Destination find_destination(const Grid& g, const GridMap& info, double Pbar,
   require_grid_shape(lambda_bar, g, "lambda_bar");
   if (limits.exclude) require_grid_shape(*limits.exclude, g, "exclude");
   require_nonnegative("min_distance", limits.min_distance);
+  require_positive("Pbar", Pbar);
+  require_positive("varsigma", varsigma);
+  require_point("xi", xi.x(), xi.y());
   const bool* excluded = limits.exclude ? limits.exclude->data() : nullptr;
   Destination best;
   best.q = xi;
@@ -147,6 +150,9 @@ Destination find_destination_on_paths(const Grid& g, const GridMap& info, double
   require_grid_shape(lambda_bar, g, "lambda_bar");
   if (limits.exclude) require_grid_shape(*limits.exclude, g, "exclude");
   require_nonnegative("min_distance", limits.min_distance);
+  require_positive("Pbar", Pbar);
+  require_positive("varsigma", varsigma);
+  require_point("xi", xi.x(), xi.y());
   const bool* excluded = limits.exclude ? limits.exclude->data() : nullptr;
   const double* I = info.data();
   const double* L = lambda_bar.data();

@@ -49,6 +49,7 @@ Kriging::Kriging(PointsRef X, VectorRef y, const ChannelParams& params, const Ba
   base.validate();
   require_trend_size(params, covariates_.get());
   require_samples(X, y, 1, "kriging");
+  base.check_points(X, "sample positions X");
   const Eigen::Index m = X.rows();
   x_ = X.col(0).array();
   y_ = X.col(1).array();
@@ -203,11 +204,17 @@ void Kriging::eval(PointsRef Q, double* mean, double* var, Points* gmean, Points
 }
 
 Prediction Kriging::predict(PointsRef Q) const {
-  return predict_with<false>(Q, [&](auto... out) { eval<false>(Q, out...); });
+  return predict_with<false>(Q, [&](auto... out) {
+    base_.check_points(Q, "query positions");
+    eval<false>(Q, out...);
+  });
 }
 
 PredictionGrad Kriging::predict_grad(PointsRef Q) const {
-  return predict_with<true>(Q, [&](auto... out) { eval<true>(Q, out...); });
+  return predict_with<true>(Q, [&](auto... out) {
+    base_.check_points(Q, "query positions");
+    eval<true>(Q, out...);
+  });
 }
 
 Connectivity Kriging::connectivity(PointsRef Q, double threshold, bool with_grad,

@@ -82,6 +82,7 @@ Likelihood::Likelihood(PointsRef X, VectorRef y, const Base& base,
     : X_(X), base_(base), covariates_(std::move(covariates)) {
   base.validate();
   require_samples(X, y, 3, "channel learning");
+  base.check_points(X, "sample positions X");
   const Eigen::Index m = X.rows();
   const int k = covariates_ ? covariates_->size() : 0;
   y_ = y;

@@ -111,6 +111,7 @@ LocalKriging::LocalKriging(PointsRef X, VectorRef y, const ChannelParams& params
     throw std::invalid_argument(s.str());
   }
   require_samples(X, y, 1, "kriging");
+  base.check_points(X, "sample positions X");
   const Eigen::Index m = X.rows();
   p_ = std::make_unique<Impl>(X, params, base, k, std::move(covariates));
   p_->x = X.col(0).array();
@@ -251,11 +252,17 @@ void LocalKriging::Impl::run(PointsRef Q, double* mean, double* var, Points* gme
 }
 
 Prediction LocalKriging::predict(PointsRef Q) const {
-  return predict_with<false>(Q, [&](auto... out) { p_->run<false>(Q, out...); });
+  return predict_with<false>(Q, [&](auto... out) {
+    p_->base.check_points(Q, "query positions");
+    p_->run<false>(Q, out...);
+  });
 }
 
 PredictionGrad LocalKriging::predict_grad(PointsRef Q) const {
-  return predict_with<true>(Q, [&](auto... out) { p_->run<true>(Q, out...); });
+  return predict_with<true>(Q, [&](auto... out) {
+    p_->base.check_points(Q, "query positions");
+    p_->run<true>(Q, out...);
+  });
 }
 
 Connectivity LocalKriging::connectivity(PointsRef Q, double threshold, bool with_grad,

@@ -211,8 +211,10 @@ void check_mode(int k, int mode) {
 }  // namespace
 
 void Mission::check_target(int k, int mode, double x, double y) const {
+  // Every mode keeps its target (a later mode 2 may not give one): never a NaN.
+  require_point(("target of robot " + str(k)).c_str(), x, y);
   if (mode != static_cast<int>(Mode::GoTo)) return;
-  if (!std::isfinite(x) || !std::isfinite(y) || !grid_.contains(x, y))
+  if (!grid_.contains(x, y))
     bad("target of robot " + str(k) + " (mode 2) = (" + str(x) + ", " + str(y) +
         ") must lie inside the workspace");
 }

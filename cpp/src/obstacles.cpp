@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include "commfield/validation.hpp"
 #include "dual.hpp"
 
 namespace commfield {
@@ -16,14 +17,6 @@ namespace {
 using detail::value;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-void require_positive(const char* name, double v) {
-  if (!(std::isfinite(v) && v > 0.0)) {
-    std::ostringstream m;
-    m << name << " must be a finite positive number, got " << v;
-    throw std::invalid_argument(m.str());
-  }
-}
 
 /// A profile point on scalar T: ProfilePoint for T = double, with the derivatives for Dual.
 template <class T>
@@ -40,6 +33,10 @@ T knife_edge(const T& nu) {
   using std::sqrt;
   if (!(nu > kNuCut)) return T(0.0);  // includes nu = -inf (no edge)
   const T u = nu - 0.1;
+  // Beyond sqrt(DBL_MAX) u * u overflows; there sqrt(u^2 + 1) = u to double precision, so
+  // J = 6.9 + 20 log10(2 u), written so that 2 u cannot overflow either (a finite loss for
+  // every finite nu; below, the formula of Eq. (31) as it is).
+  if (u > 1e154) return 6.9 + 20.0 * (0.3010299956639812 + log10(u));
   return std::max(T(0.0), 6.9 + 20.0 * log10(sqrt(u * u + 1.0) + u));
 }
 
@@ -183,7 +180,10 @@ T bilinear(const Grid& grid, const GridMap& heights, const T& x, const T& y) {
 
 }  // namespace
 
-double knife_edge_loss_db(double nu) { return knife_edge(nu); }
+double knife_edge_loss_db(double nu) {
+  if (std::isnan(nu)) throw std::invalid_argument("nu must be a number, got nan");
+  return knife_edge(nu);
+}
 
 double profile_diffraction_db(const std::vector<ProfilePoint>& profile, double z_tx,
                               double z_rx, double distance, double wavelength,
@@ -203,7 +203,18 @@ double profile_diffraction_db(const std::vector<ProfilePoint>& profile, double z
   std::vector<ProfilePoint> sorted(profile);
   std::stable_sort(sorted.begin(), sorted.end(),
                    [](const ProfilePoint& a, const ProfilePoint& b) { return a.s < b.s; });
-  return diffraction<double>(sorted, z_tx, z_rx, distance, wavelength, method);
+  const double loss = diffraction<double>(sorted, z_tx, z_rx, distance, wavelength, method);
+  if (!std::isfinite(loss)) {  // an edge's nu beyond double range (tops, or 1 / wavelength)
+    std::ostringstream m;
+    m << "the diffraction loss over the profile is not finite: tops up to "
+      << std::max_element(sorted.begin(), sorted.end(),
+                          [](const ProfilePoint& a, const ProfilePoint& b) {
+                            return a.height < b.height;
+                          })->height
+      << " m at a wavelength of " << wavelength << " m are out of the range a double holds";
+    throw std::domain_error(m.str());
+  }
+  return loss;
 }
 
 void Radio::validate() const { require_positive("frequency (Hz)", frequency); }
@@ -225,8 +236,15 @@ Obstacles::Obstacles(const Grid& grid, GridMapRef heights, double antenna_height
           << ") is " << h;
         throw std::invalid_argument(m.str());
       }
+      if (h > kMaxHeight) {
+        std::ostringstream m;
+        m << "obstacle heights must be at most 1e+150 m (the path geometry squares them); "
+             "cell (" << i << ", " << j << ") is " << h;
+        throw std::invalid_argument(m.str());
+      }
     }
   require_positive("antenna_height (m)", antenna_height);
+  require_height("antenna_height (m)", antenna_height);
   const int nx = grid.nx(), ny = grid.ny();
   near_.assign(static_cast<std::size_t>(grid.size()), 0);
   for (int i = 0; i < nx; ++i)
@@ -239,11 +257,22 @@ Obstacles::Obstacles(const Grid& grid, GridMapRef heights, double antenna_height
 }
 
 double Obstacles::profile_height(double x, double y) const {
+  require_point("profile_height's (x, y)", x, y);  // a NaN would become a cell index
   return bilinear(grid_, heights_, x, y);
 }
 
 void Obstacles::check_base(const Base& base) const {
   base.validate();
+  // The walk of a path counts half cells from the grid's origin in doubles: a base so far
+  // away (for the cell size) that the count is not finite is refused, not walked.
+  const double ux = (base.x - grid_.x0()) / grid_.cell(), uy = (base.y - grid_.y0()) / grid_.cell();
+  if (!(std::abs(ux) <= 1e300 && std::abs(uy) <= 1e300)) {
+    std::ostringstream m;
+    m << "the base at (" << base.x << ", " << base.y << ") lies too far from the workspace: "
+      << "at most 1e+300 cells of " << grid_.cell() << " m from the grid's origin ("
+      << grid_.x0() << ", " << grid_.y0() << ") are allowed";
+    throw std::invalid_argument(m.str());
+  }
   if (!grid_.contains(base.x, base.y)) return;
   Points p(1, 2);
   p << base.x, base.y;
@@ -445,6 +474,7 @@ PathGeometry as_geometry(const PathResult<double>& r) {
 PathGeometry Obstacles::path(const Base& base, double x, double y, const Radio& radio) const {
   check_base(base);
   radio.validate();
+  require_point("the path's end (x, y)", x, y);
   check_point(x, y, 0);
   std::vector<ProfilePoint> prof;
   return as_geometry(Walk::trace(*this, base, x, y, radio, prof, true));
@@ -452,6 +482,8 @@ PathGeometry Obstacles::path(const Base& base, double x, double y, const Radio& 
 
 PathGeometry Obstacles::between(double ax, double ay, double bx, double by, const Radio& radio,
                                 bool diffraction) const {
+  require_point("the first robot's (x, y)", ax, ay);
+  require_point("the second robot's (x, y)", bx, by);
   check_point(ax, ay, 0);
   check_point(bx, by, 1);
   const Base a{ax, ay, 0.0};  // both antennas in the robots' antenna plane
@@ -462,6 +494,7 @@ PathGeometry Obstacles::between(double ax, double ay, double bx, double by, cons
 
 std::vector<ProfilePoint> Obstacles::profile(const Base& base, double x, double y) const {
   check_base(base);
+  require_point("the path's end (x, y)", x, y);
   check_point(x, y, 0);
   PathResult<double> g;
   std::vector<ProfilePoint> prof;
@@ -510,12 +543,27 @@ GeometryArrays Obstacles::trace_many(const Base& base, PointsRef points, const R
       }
     }
   }
+  // Finite heights (<= kMaxHeight) give a finite loss unless the frequency is so high (or
+  // the cells so small) that an edge's nu is beyond double range: an error, not an inf.
+  for (Eigen::Index k = 0; k < n; ++k)
+    if (!std::isfinite(out.diffraction_db(k)) || !std::isfinite(out.obstructed_length(k)) ||
+        (grad && !(grad->diffraction_db.row(k).allFinite() &&
+                   grad->obstructed_length.row(k).allFinite()))) {
+      std::ostringstream m;
+      m << "the path geometry to point " << k << " = (" << points(k, 0) << ", "
+        << points(k, 1) << ") is not finite (diffraction loss " << out.diffraction_db(k)
+        << " dB, or its gradient): the frequency " << radio.frequency << " Hz with obstacle tops up to "
+        << heights_.maxCoeff() << " m over " << grid_.cell()
+        << " m cells is out of the range a double holds; use a radio frequency (Hz)";
+      throw std::domain_error(m.str());
+    }
   return out;
 }
 
 GeometryArrays Obstacles::at(const Base& base, PointsRef points, const Radio& radio) const {
   check_base(base);
   radio.validate();
+  require_points(points, "points");
   for (Eigen::Index k = 0; k < points.rows(); ++k) check_point(points(k, 0), points(k, 1), k);
   return trace_many(base, points, radio, nullptr, true);
 }
@@ -524,6 +572,7 @@ GeometryArrays Obstacles::at(const Base& base, PointsRef points, const Radio& ra
                              GeometryGradients& grad, bool diffraction) const {
   check_base(base);
   radio.validate();
+  require_points(points, "points");
   for (Eigen::Index k = 0; k < points.rows(); ++k) check_point(points(k, 0), points(k, 1), k);
   return trace_many(base, points, radio, &grad, diffraction);
 }

@@ -21,7 +21,9 @@ BoolMap inflate_obstacles(const Grid& g, const BoolMapRef& obstacle, double radi
   BoolMap out = obstacle;
   // Cell offsets (di, dj) whose square comes closer than r to a cell's centre: the nearest
   // point of the square at offset (di, dj) is (|di| - 1/2)+ h, (|dj| - 1/2)+ h away per axis.
-  const int reach = static_cast<int>(std::ceil(radius / h + 0.5));
+  // Offsets beyond the grid reach no cell: at most max(nx, ny) cells each way.
+  const int reach = static_cast<int>(std::min(std::ceil(radius / h + 0.5),
+                                              static_cast<double>(std::max(nx, ny))));
   std::vector<std::pair<int, int>> offsets;
   for (int di = -reach; di <= reach; ++di)
     for (int dj = -reach; dj <= reach; ++dj) {

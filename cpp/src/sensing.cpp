@@ -14,6 +14,14 @@ namespace commfield {
 Sensing Sensing::quartic(double alpha, double dmax) {
   require_positive("psi_alpha", alpha);
   require_positive("psi_dmax", dmax);
+  // Psi(0) = alpha dmax^4 and |Psi'| <= 4 alpha dmax^3 must be numbers, not inf.
+  const double d2 = dmax * dmax;
+  if (!std::isfinite(alpha * d2 * d2) || !std::isfinite(4.0 * alpha * dmax * d2)) {
+    std::ostringstream m;
+    m << "psi_alpha * psi_dmax^4 (Psi at distance 0) must be finite, got psi_alpha = " << alpha
+      << " and psi_dmax = " << dmax;
+    throw std::invalid_argument(m.str());
+  }
   Sensing s;
   s.alpha_ = alpha;
   s.dmax_ = dmax;

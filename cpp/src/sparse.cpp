@@ -40,7 +40,7 @@ double suggest_taper_range(PointsRef X, int n_neighbours) {
   }
   const Eigen::Index m = X.rows();
   if (m < 2) throw std::invalid_argument("a taper range needs at least 2 samples");
-  require_finite(X, "sample positions X");
+  require_points(X, "sample positions X");
   const detail::KdTree tree(X);
   const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(n_neighbours) + 1,
                                               static_cast<std::size_t>(m));  // + itself
@@ -89,6 +89,7 @@ SparseLikelihood::SparseLikelihood(PointsRef X, VectorRef y, const Base& base,
     : s_(std::make_unique<State>()) {
   base.validate();
   require_samples(X, y, 3, "channel learning");
+  base.check_points(X, "sample positions X");
   const Eigen::Index m = X.rows();
   if (!(std::isfinite(taper_range) && taper_range > 0.0)) {
     std::ostringstream s;

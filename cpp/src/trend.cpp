@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "commfield/validation.hpp"
+
 namespace commfield {
 
 namespace {
@@ -67,12 +69,16 @@ void ObstacleCovariates::fill(const GeometryArrays& g, PointsRef Q, Matrix& out)
 }
 
 Matrix ObstacleCovariates::values(PointsRef Q) const {
+  require_points(Q, "points");
+  base_.check_points(Q, "points");  // nlos_log_distance is log(0) there
   Matrix out;
   fill(obstacles_.at(base_, Q, radio_), Q, out);
   return out;
 }
 
 void ObstacleCovariates::gradients(PointsRef Q, Matrix& gx, Matrix& gy) const {
+  require_points(Q, "points");  // also when no column needs the walk (which checks them)
+  base_.check_points(Q, "points");
   const Eigen::Index n = Q.rows();
   const int k = size();
   gx = Matrix::Zero(n, k);

@@ -97,6 +97,10 @@ TEST(KnifeEdge, Eq31AtHandValues) {
   EXPECT_NEAR(knife_edge_loss_db(commfield::kNuCut + 1e-9), 0.0, 1e-7);
   // Large nu: J ~ 6.9 + 20 log10(2 nu - 0.2) (-> the familiar 13 + 20 log10 nu).
   EXPECT_NEAR(knife_edge_loss_db(50.0), 6.9 + 20.0 * std::log10(2.0 * 49.9), 1e-3);
+  // Where (nu - 0.1)^2 would overflow, the same asymptote, finite: 6.9 + 20 log10(2 (nu - 0.1)).
+  EXPECT_DOUBLE_EQ(knife_edge_loss_db(1e300), 6.9 + 20.0 * (std::log10(2.0) + 300.0));
+  EXPECT_NEAR(knife_edge_loss_db(2e154) - knife_edge_loss_db(0.5e154), 20.0 * std::log10(4.0), 1e-9);
+  EXPECT_THROW(knife_edge_loss_db(std::nan("")), std::invalid_argument);
 }
 
 TEST(KnifeEdge, Eq31FollowsTheExactLossEq30) {

@@ -26,6 +26,8 @@ struct Base {
   double y = 0.0;
   double height = 0.0;
 
+  /// @brief Throws std::invalid_argument unless the position is finite and within
+  /// +-kMaxCoordinate and the height in [0, kMaxHeight] (validation.hpp), naming the value.
   void validate() const;
   /// @brief Squared 3-D distance from a point on the ground to the antenna.
   double dist2(double px, double py) const {
@@ -34,6 +36,10 @@ struct Base {
   }
   /// @brief Second entry of gamma(q) = [1, -10 log10 ||q - q_b||] (Eq. 4).
   double gamma2(double px, double py) const;
+  /// @brief Throws std::invalid_argument unless every row of p (finite points) has a positive
+  /// distance to the antenna: with height 0 the path loss is log(0) at the base ("name row i
+  /// = (x, y) is at the base antenna ...").
+  void check_points(const PointsRef& p, const char* name) const;
 };
 
 }  // namespace commfield

@@ -39,7 +39,7 @@ void variance_to_std(PredictionGrad& out, const Points& gvar);
 /// the outputs and, with the gradients, turns the variance into the deviation.
 template <bool kGrad, class Eval>
 std::conditional_t<kGrad, PredictionGrad, Prediction> predict_with(PointsRef Q, Eval&& eval) {
-  require_finite(Q, "query positions");
+  require_points(Q, "query positions");
   const Eigen::Index n = Q.rows();
   if constexpr (kGrad) {
     PredictionGrad out{Vector(n), Vector(n), Points(n, 2), Points(n, 2), BoolArray(n)};

@@ -30,6 +30,22 @@ void require_positive(const char* name, double v);
 void require_nonnegative(const char* name, double v);
 /// @brief "name must be finite, got v" unless v is finite.
 void require_finite(const char* name, double v);
+
+/// @brief The largest |coordinate| (m) a position may have: differences of two positions and
+/// their squares (distances, path lengths) stay finite.
+inline constexpr double kMaxCoordinate = 1e150;
+/// @brief The highest obstacle top or antenna (m): as for coordinates, its square stays finite
+/// (commfield.channel.MAX_HEIGHT on the Python side).
+inline constexpr double kMaxHeight = 1e150;
+/// @brief Unless x and y are finite and within +-kMaxCoordinate: "name must be a finite point,
+/// got (x, y)" or "name must be a point within +-1e+150 m of the origin, got (x, y)". The one
+/// check of every coordinate pair a caller gives (a NaN would become a cell index).
+void require_point(const char* name, double x, double y);
+/// @brief require_point for every row: "name must be finite; row i is (x, y)" or "name must
+/// lie within +-1e+150 m of the origin; row i is (x, y)".
+void require_points(const PointsRef& a, const std::string& name);
+/// @brief "name must be a finite number in [0, 1e+150] m, got v" unless 0 <= v <= kMaxHeight.
+void require_height(const char* name, double v);
 /// @brief "name must be an integer >= 1, got v" unless v >= 1.
 template <class I>
 void require_at_least_one(const char* name, I v) {
@@ -54,8 +70,12 @@ void require_grid_shape(const Map& m, const Grid& g, const char* name) {
   require_grid_shape(m.rows(), m.cols(), g, name);
 }
 
-/// @brief Unless X has a row per entry of y, at least `minimum` of them, all finite. The
-/// message for too few names what needs them (`needs`: "kriging", "channel learning").
+/// @brief The largest |SNR sample| (dB) taken: the samples' squares, and so their variance
+/// and the covariance parameters learned from them, stay finite.
+inline constexpr double kMaxSnrDb = 1e150;
+/// @brief Unless X has a row per entry of y, at least `minimum` of them, positions finite and
+/// within +-kMaxCoordinate, values finite and within +-kMaxSnrDb. The message for too few
+/// names what needs them (`needs`: "kriging", "channel learning").
 void require_samples(const PointsRef& X, const VectorRef& y, Eigen::Index minimum,
                      const char* needs);
 

@@ -1,0 +1,188 @@
+"""What a fuzz and bad-input probe found, each with its outcome now: a ValueError that names
+the value and what is allowed, instead of a crash, a traceback of another type or a silent
+wrong answer.
+
+1. A NaN coordinate became an array index (SIGSEGV in ``Obstacles.profile_height``): every
+   binding that takes coordinates refuses non-finite ones, naming the argument.
+2. A missing, truncated or corrupt obstacle raster: a one-line error naming the file.
+3. Samples inside obstacle cells (a raster registered wrongly against the survey): an error
+   when most are, a warning when a few are.
+4. Non-finite results from huge parameters (zeta2, obstacle tops): refused.
+5. Degenerate and self-intersecting polygons, ``sample(n=True)``, samples of absurd size.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import commfield as cf
+from commfield import _core
+from commfield.obstacles import knife_edge_loss_db
+
+NAN, INF = math.nan, math.inf
+
+
+# --- the compiled core: 1. non-finite coordinates, 4. finite losses over the tallest tops ---
+
+GRID = cf.Grid((20.0, 20.0), 1.0)
+OBS = _core.Obstacles(GRID._core, np.zeros((20, 20)), 1.5)
+BASE = _core.Base(2.0, 2.0, 0.5)
+RNG = np.random.default_rng(1)
+X = RNG.uniform(0.0, 20.0, (12, 2))
+Y = 50.0 + RNG.normal(0.0, 3.0, 12)
+PARAMS = _core.ChannelParams(50.0, 2.0, 10.0, 5.0, 0.1)
+KRIGING = _core.Kriging(X, Y, PARAMS, BASE)
+LOCAL = _core.LocalKriging(X, Y, PARAMS, BASE, 4)
+COVS = _core.ObstacleCovariates(OBS, BASE, 2.4e9, _core.EdgeMethod.deygout, ["nlos"])
+FREE = np.zeros((20, 20), dtype=bool)
+
+
+def mission():
+    cfg = _core.MissionConfig(n_robots=2)
+    m = _core.Mission(GRID._core, cfg)
+    m.set_field(np.ones((20, 20)))
+    m.set_snr(np.full((20, 20), 30.0), 25.0)
+    m.set_robots([[1.0, 1.0], [3.0, 1.0]], [1, 1], [[1.0, 1.0], [3.0, 1.0]])
+    return m
+
+
+def test_the_crash_is_a_value_error():
+    with pytest.raises(ValueError, match=r"profile_height's \(x, y\) must be a finite point"):
+        _core.Obstacles(GRID._core, np.zeros((20, 20)), 1.5).profile_height(NAN, 5.0)
+
+
+PT = np.array([[NAN, 1.0]])
+SPELL = r"\(nan, 1\)"
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda: OBS.profile_height(NAN, 5.0), r"profile_height's \(x, y\) .*\(nan, 5\)"),
+        (lambda: OBS.profile_height(5.0, INF), r"must be a finite point, got \(5, inf\)"),
+        (lambda: OBS.profile_height(-INF, -INF), r"got \(-inf, -inf\)"),
+        (lambda: GRID._core.cell_of(PT), rf"points must be finite; row 0 is {SPELL}"),
+        (lambda: OBS.check_base(NAN, 1.0, 0.5), rf"base position must be a finite point.*{SPELL}"),
+        (lambda: OBS.check_base(1.0, 1.0, NAN), r"base_height must be a finite number in"),
+        (
+            lambda: OBS.geometry_at(PT, 2.0, 2.0, 0.5, 2.4e9, _core.EdgeMethod.single),
+            rf"points must be finite; row 0 is {SPELL}",
+        ),
+        (
+            lambda: OBS.geometry_map(2.0, INF, 0.5, 2.4e9, _core.EdgeMethod.single),
+            r"base position must be a finite point, got \(2, inf\)",
+        ),
+        (lambda: OBS.profile(2.0, 2.0, 0.5, NAN, 1.0), rf"the path's end .* {SPELL}"),
+        (lambda: COVS.values(PT), rf"points must be finite; row 0 is {SPELL}"),
+        (lambda: COVS.gradients(PT), rf"points must be finite; row 0 is {SPELL}"),
+        (lambda: _core.Base(NAN, 1.0, 0.5), rf"base position must be a finite point, got {SPELL}"),
+        (lambda: KRIGING.predict(PT), rf"query positions must be finite; row 0 is {SPELL}"),
+        (lambda: KRIGING.predict_grad(PT), "query positions must be finite"),
+        (lambda: KRIGING.connectivity(PT, 25.0, True), "query positions must be finite"),
+        (lambda: LOCAL.predict(PT), "query positions must be finite"),
+        (lambda: LOCAL.connectivity(PT, 25.0, False), "query positions must be finite"),
+        (
+            lambda: _core.Kriging(np.vstack([X, PT]), np.r_[Y, 1.0], PARAMS, BASE),
+            rf"sample positions X must be finite; row 12 is {SPELL}",
+        ),
+        (
+            lambda: _core.Likelihood(np.vstack([PT, X]), np.r_[1.0, Y], BASE),
+            "sample positions X must be finite; row 0",
+        ),
+        (
+            lambda: _core.suggest_taper_range(np.vstack([X, PT]), 3),
+            "sample positions X must be finite",
+        ),
+        (
+            lambda: _core.segment_free(GRID._core, FREE, [NAN, 1.0], [2.0, 2.0]),
+            "a must be a finite",
+        ),
+        (
+            lambda: _core.segment_free(GRID._core, FREE, [1.0, 1.0], [2.0, INF]),
+            "b must be a finite",
+        ),
+        (lambda: _core.sensed_psi(GRID._core, _core.SensingConfig(), [NAN, 1.0]), "xi must be"),
+        (
+            lambda: _core.find_destination(
+                GRID._core, np.ones((20, 20)), 0.5, np.ones((20, 20)), 1.0, [NAN, 1.0]
+            ),
+            rf"xi must be a finite point, got {SPELL}",
+        ),
+        (
+            lambda: mission().set_robots([[NAN, 1.0], [3.0, 1.0]], [1, 1], [[1.0, 1.0]] * 2),
+            rf"position of robot 0 = {SPELL} must lie inside the workspace",
+        ),
+        (
+            lambda: mission().set_robots([[1.0, 1.0]] * 2, [1, 1], [[1.0, 1.0], [1.0, NAN]]),
+            r"target of robot 1 must be a finite point, got \(1, nan\)",
+        ),
+        (
+            lambda: mission().set_robot(0, 1, [INF, 1.0]),
+            r"target of robot 0 must be a finite point, got \(inf, 1\)",
+        ),
+        (lambda: mission().controller_terms(0, [NAN, 1.0]), "xi must be finite"),
+        (lambda: mission().lambda_at(PT), rf"point 0 = {SPELL} must be finite"),
+        (lambda: mission().senses(0, NAN, 1.0), rf"senses: point {SPELL} must lie in"),
+    ],
+)
+def test_non_finite_coordinates_are_value_errors(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (
+            lambda: _core.Base(1e200, 1.0, 0.5),
+            r"base position must be a point within \+-1e\+150 m of the origin, got \(1e\+200, 1\)",
+        ),
+        (
+            lambda: _core.Base(1.0, 1.0, 1e300),
+            r"base_height must be a finite number in \[0, 1e\+150\] m",
+        ),
+        (
+            lambda: KRIGING.predict([[1e300, 1.0]]),
+            r"query positions must lie within \+-1e\+150 m of the origin; row 0 is \(1e\+300, 1\)",
+        ),
+        (
+            lambda: _core.Grid(0.0, 0.0, 1e300, 10, 10),
+            r"grid's far corner .* must be a point within \+-1e\+150 m",
+        ),
+        (
+            lambda: _core.Obstacles(
+                _core.Grid(0.0, 0.0, 1e-160, 4, 4), np.zeros((4, 4)), 1.5
+            ).check_base(1e145, 0.0, 0.5),
+            r"the base at \(1e\+145, 0\) lies too far from the workspace",
+        ),
+    ],
+)
+def test_coordinates_beyond_double_range_are_value_errors(call, match):
+    """Finite but so large that a square or a cell count overflows: refused, not walked."""
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_valid_coordinates_still_work():
+    assert OBS.profile_height(5.0, 5.0) == 0.0
+    assert OBS.profile_height(-1e9, 1e9) == 0.0  # constant beyond the outermost centres
+    mean, var = KRIGING.predict(X[:3])
+    assert np.isfinite(mean).all() and np.isfinite(var).all()
+    OBS.check_base(-5.0, 40.0, 0.5)  # a base outside the workspace is allowed
+
+
+def test_the_tallest_allowed_tops_give_finite_losses():
+    h = np.zeros(GRID.shape)
+    h[8:10, 4:16] = 1e150
+    for method in ("single", "deygout"):
+        g = cf.Obstacles(GRID, h).geometry((2.0, 10.0), 0.5, method=method)
+        assert np.isfinite(g.diffraction_db).all() and g.diffraction_db.max() > 1000.0
+    s, tops = np.array([5.0, 6.0]), np.array([1e200, 1e250])
+    v = _core.profile_diffraction_db(s, tops, 1.5, 1.5, 10.0, 0.125, _core.EdgeMethod.deygout)
+    assert math.isfinite(v) and v > 1000.0
+    assert math.isfinite(knife_edge_loss_db(1e300))
+    with pytest.raises(ValueError, match="nu must be a number, got nan"):
+        knife_edge_loss_db([1.0, NAN])
