@@ -34,9 +34,16 @@ from numpy.typing import NDArray
 
 from . import _core
 from ._validation import as_points, as_xy, positive
+from .channel import MAX_HEIGHT, check_base_height
 from .grid import Grid
 
-__all__ = ["EdgeMethod", "ObstacleGeometry", "Obstacles", "knife_edge_loss_db"]
+__all__ = [
+    "EdgeMethod",
+    "ObstacleGeometry",
+    "Obstacles",
+    "RasterFileError",
+    "knife_edge_loss_db",
+]
 
 EdgeMethod = Literal["single", "deygout"]
 _METHODS: dict[str, Any] = {
@@ -49,6 +56,14 @@ _NETCDF_SUFFIXES = (".nc", ".nc4", ".cdf", ".netcdf", ".h5")
 _GEOTIFF_SUFFIXES = (".tif", ".tiff")
 _SHAPE_KEYS = ("rect", "polygon", "height")
 _COORD_RTOL = 1e-6  # coordinates must match the grid's cell centres to this fraction of a cell
+
+
+class RasterFileError(ValueError, OSError):
+    """An obstacle raster that does not exist or cannot be read (a truncated or corrupt file).
+
+    A ValueError, so that callers and the command line report it in one line naming the
+    file, like any other bad input; and an OSError, as the readers' own errors were before.
+    """
 
 
 @dataclass(frozen=True)
@@ -98,8 +113,9 @@ class Obstacles:
     Raises
     ------
     ValueError
-        For a non-numeric array, a wrong shape, a NaN/infinite or negative height (naming the
-        first such cell), or a non-positive antenna height.
+        For a non-numeric array, a wrong shape, a NaN/infinite or negative height or one
+        above ``MAX_HEIGHT`` (1e150 m, whose square must stay finite; naming the first such
+        cell), or a non-positive or absurd antenna height.
     """
 
     def __init__(self, grid: Grid, heights: Any, antenna_height: float = 1.5) -> None:
@@ -107,6 +123,7 @@ class Obstacles:
             raise ValueError(f"grid must be a commfield.Grid, got {type(grid).__name__}")
         self.grid = grid
         self.antenna_height = positive(antenna_height, "antenna_height")
+        check_base_height(self.antenna_height, "antenna_height")
         h = _as_heights(heights, grid.shape)
         h.flags.writeable = False
         self._heights = h
@@ -146,17 +163,40 @@ class Obstacles:
         The raster has coordinates ``x`` and ``y`` (cell centres, metres, ascending or
         descending), in either dimension order. A GeoTIFF's nodata cells read as NaN and are
         refused like any NaN.
+
+        Raises
+        ------
+        RasterFileError
+            (a ValueError and an OSError) when the file does not exist or cannot be read as
+            its suffix says (truncated, corrupt), in one line naming the file.
+        ValueError
+            For an unknown suffix, a missing variable or coordinate, or bad heights.
         """
         p = Path(path)
         suffix = p.suffix.lower()
-        if suffix in _GEOTIFF_SUFFIXES:
-            da = _read_geotiff(p)
-        elif suffix in _NETCDF_SUFFIXES:
-            da = _read_netcdf(p, variable)
-        else:
-            allowed = ", ".join(_NETCDF_SUFFIXES + _GEOTIFF_SUFFIXES)
+        allowed = ", ".join(_NETCDF_SUFFIXES + _GEOTIFF_SUFFIXES)
+        if suffix not in _NETCDF_SUFFIXES + _GEOTIFF_SUFFIXES:
             raise ValueError(f"raster {p} has an unknown suffix {suffix!r}; allowed: {allowed}")
-        x, y, values = _raster_xy(da, p)
+        kind = "GeoTIFF" if suffix in _GEOTIFF_SUFFIXES else "NetCDF"
+        if kind == "GeoTIFF":
+            _rioxarray(p)  # a missing optional reader is named first
+        if not p.is_file():
+            what = "is a directory, not a file" if p.is_dir() else "does not exist"
+            raise RasterFileError(
+                f"obstacle raster {str(p)!r} {what} ({str(p.resolve())!r}); allowed: the path "
+                f"of an existing NetCDF or GeoTIFF file ({allowed})"
+            )
+        try:
+            da = _read_geotiff(p) if kind == "GeoTIFF" else _read_netcdf(p, variable)
+            x, y, values = _raster_xy(da, p)  # reads a GeoTIFF's values (lazy until here)
+        except (ValueError, ImportError):
+            raise
+        except (OSError, RuntimeError, KeyError, IndexError, TypeError) as err:
+            # The readers' (h5py, netCDF4, rasterio) errors for a truncated or corrupt file.
+            raise RasterFileError(
+                f"obstacle raster {str(p)!r} is not a readable {kind} file: "
+                f"{' '.join(str(err).split()) or type(err).__name__}"
+            ) from None
         if grid is None:
             grid = _grid_from_centres(x, y, p)
         else:
@@ -178,12 +218,15 @@ class Obstacles:
             ``{"polygon": [[x, y], ...], "height": h}`` (metres, h > 0). A cell belongs to a
             shape when its centre lies inside it (on a rectangle's edge counts; on a
             polygon's edge may go either way); where shapes overlap the higher top wins.
+            A polygon must be simple: a positive area, no edge crossing or touching
+            another except its neighbours at their common vertex (repeated vertices, and a
+            last vertex repeating the first, are dropped).
 
         Raises
         ------
         ValueError
             Naming the shape (by index) and the bad key or value; also for a shape that
-            covers no cell centre.
+            covers no cell centre, a polygon of zero area and a self-intersecting one.
         """
         if isinstance(shapes, Mapping) or not isinstance(shapes, Sequence):
             raise ValueError(
@@ -331,7 +374,12 @@ def _as_heights(heights: Any, shape: tuple[int, int]) -> NDArray[np.float64]:
     if raw.shape != shape:
         raise ValueError(f"obstacle heights must have the grid's shape {shape}, got {raw.shape}")
     h = np.array(raw, dtype=np.float64, order="C")
-    for bad, what in ((~np.isfinite(h), "finite"), (h < 0.0, ">= 0 m")):
+    checks = (
+        (~np.isfinite(h), "finite"),
+        (h < 0.0, ">= 0 m"),
+        (h > MAX_HEIGHT, f"at most {MAX_HEIGHT:g} m (the path geometry squares them)"),
+    )
+    for bad, what in checks:
         if bad.any():
             i, j = (int(v) for v in np.argwhere(bad)[0])
             raise ValueError(
@@ -344,7 +392,13 @@ def _as_heights(heights: Any, shape: tuple[int, int]) -> NDArray[np.float64]:
 def _read_netcdf(path: Path, variable: str | None) -> Any:
     import xarray as xr
 
-    ds = xr.load_dataset(path)
+    try:
+        ds = xr.load_dataset(path)
+    except ValueError as err:  # no engine recognises the file (xarray's multi-line message)
+        raise RasterFileError(
+            f"obstacle raster {str(path)!r} is not a readable NetCDF file: "
+            f"{' '.join(str(err).split())}"
+        ) from None
     if variable is not None:
         if variable not in ds.data_vars:
             raise ValueError(
@@ -363,7 +417,8 @@ def _read_netcdf(path: Path, variable: str | None) -> Any:
     )
 
 
-def _read_geotiff(path: Path) -> Any:
+def _rioxarray(path: Path) -> Any:
+    """The rioxarray module, or an ImportError saying how to install it."""
     try:
         import rioxarray
     except ImportError:
@@ -371,7 +426,11 @@ def _read_geotiff(path: Path) -> Any:
             f"reading the GeoTIFF {path} needs the optional package rioxarray "
             "(pip install 'commfield[gis]'); or save the raster as NetCDF with coordinates x, y"
         ) from None
-    da: Any = rioxarray.open_rasterio(path, masked=True)  # one raster file: a DataArray
+    return rioxarray
+
+
+def _read_geotiff(path: Path) -> Any:
+    da: Any = _rioxarray(path).open_rasterio(path, masked=True)  # one raster: a DataArray
     if "band" in da.dims:
         if da.sizes["band"] != 1:
             raise ValueError(f"{path} has {da.sizes['band']} bands; the heights need one")
@@ -487,7 +546,66 @@ def _in_polygon(polygon: Any, k: int, centres: NDArray[np.float64]) -> NDArray[n
             f"obstacle shape {k}: polygon must be at least 3 finite [x, y] vertices (m), "
             f"got {polygon!r}"
         )
+    v = _simple_polygon(v, k)
     return np.asarray(MplPath(v).contains_points(centres), dtype=bool)
+
+
+def _simple_polygon(v: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+    """The vertices of polygon k without repeats (consecutive ones, and a last one equal to
+    the first), checked: at least 3 not on one line (a positive area), no two edges crossing
+    or touching other than neighbours at their common vertex (a ValueError names what is
+    wrong)."""
+    keep = np.r_[True, np.any(v[1:] != v[:-1], axis=1)]
+    v = v[keep]
+    if v.shape[0] > 1 and np.array_equal(v[0], v[-1]):
+        v = v[:-1]
+    n = v.shape[0]
+    # Collinear vertices: none off the line from the first to the farthest (to rounding).
+    d = v - v[0]
+    far = d[int(np.argmax(np.hypot(d[:, 0], d[:, 1])))]
+    off = np.abs(far[0] * d[:, 1] - far[1] * d[:, 0])
+    if n < 3 or not (off > 1e-12 * float(far @ far)).any():
+        raise ValueError(
+            f"obstacle shape {k}: polygon has zero area ({n} distinct vertices "
+            f"{v.tolist()}): its vertices lie on one line; give at least 3 vertices that "
+            "enclose the obstacle"
+        )
+    a, b = v, np.roll(v, -1, axis=0)  # edge e runs from a[e] to b[e]
+    i, j = np.triu_indices(n, 2)
+    nonadjacent = ~((i == 0) & (j == n - 1))
+    i, j = i[nonadjacent], j[nonadjacent]
+    if i.size:
+        p1, p2, q1, q2 = a[i], b[i], a[j], b[j]
+        o1, o2 = _orient(p1, p2, q1), _orient(p1, p2, q2)
+        o3, o4 = _orient(q1, q2, p1), _orient(q1, q2, p2)
+        crossing = (o1 * o2 < 0) & (o3 * o4 < 0)
+        touching = (
+            ((o1 == 0) & _on_segment(p1, p2, q1))
+            | ((o2 == 0) & _on_segment(p1, p2, q2))
+            | ((o3 == 0) & _on_segment(q1, q2, p1))
+            | ((o4 == 0) & _on_segment(q1, q2, p2))
+        )
+        hit = crossing | touching
+        if hit.any():
+            e = int(np.flatnonzero(hit)[0])
+            raise ValueError(
+                f"obstacle shape {k}: polygon is self-intersecting: edge {int(i[e])} "
+                f"{a[i[e]].tolist()} -> {b[i[e]].tolist()} meets edge {int(j[e])} "
+                f"{a[j[e]].tolist()} -> {b[j[e]].tolist()}; which cells it covers would be "
+                "a guess (even-odd): give a simple polygon, or several shapes"
+            )
+    return v
+
+
+def _orient(p: NDArray[np.float64], q: NDArray[np.float64], r: NDArray[np.float64]) -> Any:
+    """Sign of the turn p -> q -> r, row by row: 1 left, -1 right, 0 collinear."""
+    cross = (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])
+    return np.sign(cross)
+
+
+def _on_segment(p: NDArray[np.float64], q: NDArray[np.float64], r: NDArray[np.float64]) -> Any:
+    """Whether r lies in the bounding box of p-q, row by row (on the segment when collinear)."""
+    return (np.minimum(p, q) <= r).all(axis=1) & (r <= np.maximum(p, q)).all(axis=1)
 
 
 def _geometry(out: Any, shape: tuple[int, ...]) -> ObstacleGeometry:

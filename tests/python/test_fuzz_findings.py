@@ -14,13 +14,16 @@ wrong answer.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
+import xarray as xr
 
 import commfield as cf
 from commfield import _core
-from commfield.obstacles import knife_edge_loss_db
+from commfield.cli import main
+from commfield.obstacles import RasterFileError, knife_edge_loss_db
 
 NAN, INF = math.nan, math.inf
 
@@ -186,3 +189,126 @@ def test_the_tallest_allowed_tops_give_finite_losses():
     assert math.isfinite(knife_edge_loss_db(1e300))
     with pytest.raises(ValueError, match="nu must be a number, got nan"):
         knife_edge_loss_db([1.0, NAN])
+
+
+# --- obstacle maps: 2. rasters that cannot be read, 4. absurd tops, 5. degenerate polygons --
+
+
+def write_raster(path: Path, grid: cf.Grid, heights: np.ndarray) -> Path:
+    xr.Dataset(
+        {"obstacle_height": (("x", "y"), heights)}, coords={"x": grid.x(), "y": grid.y()}
+    ).to_netcdf(path, engine="h5netcdf")
+    return path
+
+
+@pytest.fixture
+def rasters(tmp_path: Path) -> dict[str, Path]:
+    good = write_raster(tmp_path / "good.nc", GRID, np.zeros(GRID.shape))
+    data = good.read_bytes()
+    truncated = tmp_path / "truncated.nc"
+    truncated.write_bytes(data[: len(data) // 2])
+    corrupt = tmp_path / "corrupt.nc"
+    corrupt.write_bytes(b"this is no NetCDF file\n" * 40)
+    tif = tmp_path / "corrupt.tif"
+    tif.write_bytes(b"II*\x00" + b"\x00" * 50)
+    return {
+        "missing": tmp_path / "nope.nc",
+        "truncated": truncated,
+        "corrupt": corrupt,
+        "empty": _empty(tmp_path / "empty.nc"),
+        "tif": tif,
+    }
+
+
+def _empty(p: Path) -> Path:
+    p.write_bytes(b"")
+    return p
+
+
+@pytest.mark.parametrize(
+    ("which", "match"),
+    [
+        ("missing", r"obstacle raster '.*nope.nc' does not exist"),
+        ("truncated", r"obstacle raster '.*truncated.nc' is not a readable NetCDF file: "),
+        ("corrupt", r"obstacle raster '.*corrupt.nc' is not a readable NetCDF file: "),
+        ("empty", r"obstacle raster '.*empty.nc' is not a readable NetCDF file: "),
+        ("tif", r"obstacle raster '.*corrupt.tif' is not a readable GeoTIFF file: "),
+    ],
+)
+def test_unreadable_rasters_are_one_line_value_errors(rasters, which, match):
+    if which == "tif":
+        pytest.importorskip("rioxarray")
+    with pytest.raises(ValueError, match=match) as err:
+        cf.Obstacles.from_raster(rasters[which])
+    assert isinstance(err.value, RasterFileError) and isinstance(err.value, OSError)
+    assert "\n" not in str(err.value)
+
+
+def test_a_directory_is_no_raster(tmp_path: Path):
+    (tmp_path / "dir.nc").mkdir()
+    with pytest.raises(RasterFileError, match=r"'.*dir.nc' is a directory, not a file"):
+        cf.Obstacles.from_raster(tmp_path / "dir.nc")
+
+
+def survey(path: Path, X: np.ndarray, y: np.ndarray) -> Path:
+    np.savetxt(path, np.column_stack([X, y]), delimiter=",", header="x,y,snr_db", comments="")
+    return path
+
+
+@pytest.mark.parametrize("which", ["missing", "truncated", "corrupt"])
+def test_cli_fit_with_an_unreadable_raster(rasters, tmp_path, capsys, which):
+    csv = survey(tmp_path / "s.csv", X, Y)
+    argv = ["fit", str(csv), "--base", "2,2", "--obstacles", str(rasters[which])]
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("commfield fit: error: obstacle raster ") and err.count("\n") == 1
+    assert str(rasters[which]) in err
+
+
+def test_cli_run_with_a_corrupt_obstacles_file(rasters, tmp_path, capsys):
+    argv = ["run", "--set", f"obstacles.file={rasters['truncated']}", "--no-progress"]
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "is not a readable NetCDF file" in err and str(rasters["truncated"]) in err
+    assert err.count("\n") == 1
+
+
+@pytest.mark.parametrize("top", [1e154, 1e200, 1.7e308])
+def test_absurd_obstacle_tops_are_refused(top):
+    h = np.zeros(GRID.shape)
+    h[5, 5] = top
+    with pytest.raises(ValueError, match=r"obstacle heights must be at most 1e\+150 m.*\(5, 5\)"):
+        cf.Obstacles(GRID, h)
+    with pytest.raises(ValueError, match=r"obstacle heights must be at most 1e\+150 m.*\(5, 5\)"):
+        _core.Obstacles(GRID._core, h, 1.5)
+    with pytest.raises(ValueError, match=r"antenna_height must be at most 1e\+150 m"):
+        cf.Obstacles(GRID, np.zeros(GRID.shape), antenna_height=top)
+
+
+@pytest.mark.parametrize(
+    ("polygon", "match"),
+    [
+        ([[1.0, 1.0], [9.0, 9.0], [5.0, 5.0]], "polygon has zero area"),
+        ([[0.5, 0.5], [8.5, 0.5], [4.5, 0.5], [2.5, 0.5]], "polygon has zero area"),
+        ([[2.0, 2.0], [6.0, 2.0], [2.0, 2.0]], "polygon has zero area"),
+        (
+            [[0.0, 0.0], [8.0, 8.0], [8.0, 0.0], [0.0, 8.0]],
+            r"polygon is self-intersecting: edge 0 .* edge 2",
+        ),
+        (
+            [[0.0, 0.0], [8.0, 0.0], [8.0, 8.0], [4.0, 0.0], [0.0, 8.0]],
+            "polygon is self-intersecting",
+        ),
+    ],
+)
+def test_degenerate_polygons_are_refused(polygon, match):
+    with pytest.raises(ValueError, match=rf"obstacle shape 0: {match}"):
+        cf.Obstacles.from_shapes(GRID, [{"polygon": polygon, "height": 3.0}])
+
+
+def test_simple_polygons_still_rasterise_as_before():
+    tri = [[10.0, 1.0], [18.0, 1.0], [14.0, 9.0]]
+    a = cf.Obstacles.from_shapes(GRID, [{"polygon": tri, "height": 3.0}])
+    b = cf.Obstacles.from_shapes(GRID, [{"polygon": [*tri, tri[0]], "height": 3.0}])
+    np.testing.assert_array_equal(a.heights, b.heights)  # a closing vertex is allowed
+    assert (a.heights > 0).sum() > 10
