@@ -20,6 +20,7 @@ from .shadowing import shadowing_field, shadowing_fields
 
 __all__ = [
     "MAX_HEIGHT",
+    "MAX_VARIANCE",
     "ChannelParams",
     "ChannelTruth",
     "check_base_height",
@@ -31,6 +32,10 @@ __all__ = [
 
 #: The highest antenna (m) taken: its square, in the 3-D distance, must stay finite.
 MAX_HEIGHT = 1e150
+#: The largest shadowing or multipath variance (dB^2) a channel is simulated with: its
+#: exact draw (the circulant embedding's eigenvalues, zeta2 times the cells of the torus)
+#: must stay finite.
+MAX_VARIANCE = 1e200
 
 
 def check_base_height(v: Any, name: str = "base_height") -> float:
@@ -205,8 +210,11 @@ class ChannelTruth:
                 raise ValueError(f"fraction must be in (0, 1], got {fraction}")
             count = max(1, int(round(f * total)))
         else:
+            wrong = f"n must be an integer in [1, {total}], got {n!r}"
+            if isinstance(n, (bool, np.bool_)):  # True is no count
+                raise ValueError(wrong)
             if not isinstance(n, (int, np.integer)) or not 1 <= n <= total:
-                raise ValueError(f"n must be an integer in [1, {total}], got {n!r}")
+                raise ValueError(wrong)
             count = int(n)
         rng = np.random.default_rng(seed)
         flat = np.sort(rng.choice(total, size=count, replace=False))
@@ -233,6 +241,13 @@ def simulate_channel(
         Antenna height (m); the path-loss distance is the 3-D one, so never zero.
     seed : int or numpy Generator
         Fixes the draw bit for bit.
+
+    Raises
+    ------
+    ValueError
+        For ``params.zeta2`` or ``params.omega2`` above ``MAX_VARIANCE`` (1e200 dB^2), and
+        for a channel whose SNR would not be finite somewhere (a path loss beyond double
+        range: ``K_PL`` and ``n_PL`` name it): never a map holding inf or NaN.
     """
     if not isinstance(grid, Grid):
         raise ValueError(f"grid must be a commfield.Grid, got {type(grid).__name__}")
@@ -243,12 +258,32 @@ def simulate_channel(
     if h == 0 and grid.contains(np.array([b]))[0]:
         # Distance 0 at the base cell would put the path loss at infinity.
         raise ValueError("base_height must be positive when the base lies inside the workspace")
+    for name in ("zeta2", "omega2"):
+        v = getattr(params, name)
+        if v > MAX_VARIANCE:
+            raise ValueError(
+                f"{name} must be at most {MAX_VARIANCE:g} dB^2 to simulate a channel (its draw "
+                f"must stay finite); allowed: {'(0' if name == 'zeta2' else '[0'}, "
+                f"{MAX_VARIANCE:g}], got {v!r}"
+            )
     rng = np.random.default_rng(seed)
-    pl = path_loss(grid.centers(), params.K_PL, params.n_PL, b, h)
+    with np.errstate(over="ignore", invalid="ignore"):
+        pl = path_loss(grid.centers(), params.K_PL, params.n_PL, b, h)
     sh = shadowing_field(grid, params.zeta2, params.beta, rng)
     mp = (
         np.sqrt(params.omega2) * rng.standard_normal(grid.shape)
         if params.omega2 > 0
         else np.zeros(grid.shape)
     )
+    with np.errstate(over="ignore", invalid="ignore"):
+        snr = pl + sh + mp
+    if not np.isfinite(snr).all():
+        i, j = (int(v) for v in np.argwhere(~np.isfinite(snr))[0])
+        raise ValueError(
+            f"the simulated SNR is not finite at cell ({i}, {j}) (path loss {pl[i, j]:g}, "
+            f"shadowing {sh[i, j]:g}, multipath {mp[i, j]:g} dB): K_PL = {params.K_PL:g}, "
+            f"n_PL = {params.n_PL:g}, zeta2 = {params.zeta2:g}, omega2 = {params.omega2:g} "
+            "are beyond double range; allowed: parameters whose path loss "
+            "K_PL - 10 n_PL log10(d) and sum with the draws are finite numbers of dB"
+        )
     return ChannelTruth(grid, params, b, h, pl, sh, mp)

@@ -312,3 +312,30 @@ def test_simple_polygons_still_rasterise_as_before():
     b = cf.Obstacles.from_shapes(GRID, [{"polygon": [*tri, tri[0]], "height": 3.0}])
     np.testing.assert_array_equal(a.heights, b.heights)  # a closing vertex is allowed
     assert (a.heights > 0).sum() > 10
+
+
+# --- simulated channels: 4. huge zeta2 and path loss, 5. a boolean count -------------------
+
+
+def test_a_huge_zeta2_is_refused_by_simulate_channel():
+    grid = cf.Grid((10.0, 10.0), 1.0)
+    with pytest.raises(ValueError, match=r"zeta2 must be at most 1e\+200 dB\^2 .*got 1e\+308"):
+        cf.simulate_channel(grid, cf.ChannelParams(zeta2=1e308), seed=1)
+    with pytest.raises(ValueError, match=r"omega2 must be at most 1e\+200 dB\^2"):
+        cf.simulate_channel(grid, cf.ChannelParams(omega2=1e250), seed=1)
+    t = cf.simulate_channel(grid, cf.ChannelParams(zeta2=1e200, omega2=1e200), seed=1)
+    assert np.isfinite(t.snr_db).all()
+
+
+def test_a_path_loss_beyond_double_range_is_refused():
+    grid = cf.Grid((10.0, 10.0), 1.0)
+    with pytest.raises(ValueError, match=r"simulated SNR is not finite at cell .*K_PL = 1e\+308"):
+        cf.simulate_channel(grid, cf.ChannelParams(K_PL=1e308, n_PL=-1e308), seed=1)
+
+
+@pytest.mark.parametrize("n", [True, False, np.True_])
+def test_sample_count_must_not_be_a_boolean(n):
+    t = cf.simulate_channel(cf.Grid((10.0, 10.0), 1.0), cf.ChannelParams(), seed=1)
+    with pytest.raises(ValueError, match=r"n must be an integer in \[1, 100\], got"):
+        t.sample(n=n)
+    assert t.sample(n=np.int64(3))[0].shape == (3, 2)
