@@ -33,6 +33,7 @@ from .model import (
     FitReport,
     NotFittedError,
     NuggetWarning,
+    ObstacleSampleWarning,
     TaperWarning,
 )
 from .obstacles import Obstacles
@@ -56,6 +57,7 @@ __all__ = [
     "NotFittedError",
     "NuggetWarning",
     "Oblivious",
+    "ObstacleSampleWarning",
     "Obstacles",
     "Run",
     "Scenario",

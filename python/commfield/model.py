@@ -27,6 +27,7 @@ __all__ = [
     "FitReport",
     "NotFittedError",
     "NuggetWarning",
+    "ObstacleSampleWarning",
     "TaperWarning",
 ]
 
@@ -70,6 +71,15 @@ class NuggetWarning(UserWarning):
 
 class TaperWarning(UserWarning):
     """A tapered-likelihood fit whose taper is too short for the fitted correlation length."""
+
+
+class ObstacleSampleWarning(UserWarning):
+    """Some samples lie in obstacle cells of the model's obstacle map (see ChannelModel)."""
+
+
+#: The largest |SNR sample| (dB) taken: the samples' squares, and so their variance and the
+#: covariance parameters learned from them, must stay finite (the core's kMaxSnrDb).
+MAX_SNR_DB = 1e150
 
 
 @dataclass(frozen=True)
@@ -242,10 +252,16 @@ class ChannelModel:
     ``crossings`` are piecewise constant, their gradient is 0 (it does
     not exist on a LOS/NLOS boundary, where the mean jumps). A covariate that is constant
     over the samples (``nlos`` with every sample in line of sight) makes the fit a
-    ValueError naming it. Samples and queries must lie in the obstacle map's workspace; they
-    may lie in obstacle cells (the geometry is defined there: a robot's antenna below a top
-    is out of line of sight), which a survey taken indoors or a ray-traced map's building
-    cells need.
+    ValueError naming it. Samples and queries must lie in the obstacle map's workspace.
+    Queries may lie in obstacle cells (the geometry is defined there: a robot's antenna
+    below a top is out of line of sight), as a ray-traced map's building cells need.
+    Samples in obstacle cells are the sign of a raster registered wrongly against the
+    survey (a survey is taken where a robot or a person can stand): when more than half
+    of them (``MAX_OBSTACLE_SAMPLE_SHARE``) lie in obstacle cells, ``fit`` and
+    ``from_params`` raise a ValueError with the counts, the first such sample and the
+    extents to compare; for fewer (GPS error beside a wall, a sample taken indoors) an
+    :class:`ObstacleSampleWarning` says the same and the fit goes on, taking them as
+    inside the buildings.
 
     **Conventions.**
     scikit-learn's estimator conventions: the constructor only stores its arguments and
@@ -625,8 +641,16 @@ class ChannelModel:
             raise ValueError(
                 f"channel learning needs at least {minimum} samples, got {Xa.shape[0]}"
             )
+        big = np.abs(ya) > MAX_SNR_DB
+        if big.any():
+            i = int(np.flatnonzero(big)[0])
+            raise ValueError(
+                f"y must be SNR values within +-{MAX_SNR_DB:g} dB; entry {i} is {ya[i]:g} "
+                f"({int(big.sum())} such value(s); the samples' squares must stay finite)"
+            )
         _check_not_at_base(Xa, s, "X")
         _check_in_map(Xa, s, "X")
+        _check_in_obstacles(Xa, s, "X")
         if minimum >= 3:
             if np.ptp(Xa, axis=0).max() == 0:
                 raise ValueError("all samples are at one position: the channel cannot be learned")
@@ -962,6 +986,47 @@ def _check_in_map(Q: NDArray[np.float64], s: _Settings, name: str) -> None:
             f"{name} row {k} = {Q[k].tolist()} lies outside the obstacle map's workspace "
             f"{grid.extent}: the obstacle covariates are defined only there"
         )
+
+
+#: With obstacles, a fit or a conditioned model refuses samples of which more than this share
+#: lie in obstacle cells (ChannelModel's notes), and warns for fewer.
+MAX_OBSTACLE_SAMPLE_SHARE = 0.5
+
+
+def _check_in_obstacles(X: NDArray[np.float64], s: _Settings, name: str) -> None:
+    """With obstacles, samples in obstacle cells: a ValueError when more than half of them
+    are (the raster is registered wrongly against the survey), an ObstacleSampleWarning for
+    fewer; both with the counts and what to check."""
+    if s.obstacles is None or X.shape[0] == 0:
+        return
+    obs = s.obstacles
+    ij = obs.grid.cell_of(X)
+    h = obs.heights[ij[:, 0], ij[:, 1]]
+    inside = np.flatnonzero(h > 0.0)
+    if inside.size == 0:
+        return
+    k, m, first = inside.size, X.shape[0], int(inside[0])
+    where = (
+        f"{k} of {m} samples ({100.0 * k / m:.0f} %) lie in obstacle cells (height > 0) of the "
+        f"obstacle map; first: {name} row {first} = {X[first].tolist()} in cell "
+        f"({int(ij[first, 0])}, {int(ij[first, 1])}) of height {float(h[first]):g} m"
+    )
+    check = (
+        "check that the obstacle raster is registered against the survey (the same CRS, "
+        f"origin and axis order: the map covers {obs.grid.extent}, the samples "
+        f"[{X[:, 0].min():g}, {X[:, 0].max():g}] x [{X[:, 1].min():g}, {X[:, 1].max():g}])"
+    )
+    if k > MAX_OBSTACLE_SAMPLE_SHARE * m:
+        raise ValueError(
+            f"{where}: the raster is probably registered wrongly against the survey, and a "
+            f"fit on it would be wrong; {check}"
+        )
+    warnings.warn(
+        f"{where}: the obstacle covariates take them as inside the buildings (out of line of "
+        f"sight); if they are not, {check}",
+        ObstacleSampleWarning,
+        stacklevel=4,
+    )
 
 
 def _check_not_at_base(Q: NDArray[np.float64], s: _Settings, name: str) -> None:

@@ -14,6 +14,7 @@ wrong answer.
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -339,3 +340,89 @@ def test_sample_count_must_not_be_a_boolean(n):
     with pytest.raises(ValueError, match=r"n must be an integer in \[1, 100\], got"):
         t.sample(n=n)
     assert t.sample(n=np.int64(3))[0].shape == (3, 2)
+
+
+# --- channel models: 3. samples inside obstacle cells, 5. samples of absurd size ------------
+
+CITY = cf.Grid((40.0, 30.0), 1.0)
+
+
+def city(covered: float) -> cf.Obstacles:
+    """Buildings over the first `covered` share of the columns (x), 10 m tall."""
+    h = np.zeros(CITY.shape)
+    h[: int(round(covered * CITY.shape[0])), :] = 10.0
+    return cf.Obstacles(CITY, h, 1.5)
+
+
+def city_samples(m: int = 300, seed: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    Xs = rng.uniform([0.2, 0.2], [39.8, 29.8], size=(m, 2))
+    d = np.hypot(Xs[:, 0] - 39.0, Xs[:, 1] - 1.0) + 1.0
+    return Xs, 60.0 - 20.0 * np.log10(d) + rng.normal(0.0, 3.0, m)
+
+
+def test_most_samples_in_obstacle_cells_is_an_error():
+    Xs, ys = city_samples()
+    model = cf.ChannelModel((39.0, 1.0), 0.5, obstacles=city(0.95), covariates=("nlos",))
+    with pytest.raises(
+        ValueError,
+        match=r"2\d\d of 300 samples \(9\d %\) lie in obstacle cells \(height > 0\).*"
+        r"registered wrongly against the survey.*the map covers \(0.0, 40.0, 0.0, 30.0\)",
+    ):
+        model.fit(Xs, ys)
+    with pytest.raises(ValueError, match="of 300 samples"):
+        params = cf.ChannelParams(trend=(-3.0,))
+        obs = city(0.95)
+        cf.ChannelModel.from_params(params, Xs, ys, (39.0, 1.0), obstacles=obs, covariates=["nlos"])
+
+
+def test_a_few_samples_in_obstacle_cells_is_a_warning():
+    Xs, ys = city_samples()
+    model = cf.ChannelModel((39.0, 1.0), 0.5, obstacles=city(0.1), covariates=("nlos",))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", cf.BoundWarning)
+        with pytest.warns(cf.ObstacleSampleWarning, match=r"\d+ of 300 samples .* obstacle"):
+            model.fit(Xs, ys)
+    assert np.isfinite(model.params_.n_PL)
+
+
+def test_samples_in_free_cells_pass_without_a_word():
+    Xs, ys = city_samples()
+    h = np.zeros(CITY.shape)
+    h[18:24, 8:22] = 10.0  # one block in the middle: samples on both sides of it
+    ij = CITY.cell_of(Xs)
+    free = h[ij[:, 0], ij[:, 1]] == 0
+    obs = cf.Obstacles(CITY, h, 1.5)
+    model = cf.ChannelModel((39.0, 1.0), 0.5, obstacles=obs, covariates=("nlos",))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", cf.ObstacleSampleWarning)
+        warnings.simplefilter("ignore", cf.BoundWarning)
+        model.fit(Xs[free], ys[free])
+
+
+def test_cli_fit_refuses_a_survey_inside_the_buildings(tmp_path, capsys):
+    Xs, ys = city_samples()
+    heights = city(0.95).heights
+    raster = write_raster(tmp_path / "city.nc", CITY, heights)
+    csv = survey(tmp_path / "s.csv", Xs, ys)
+    argv = ["fit", str(csv), "--base", "39,1", "--obstacles", str(raster)]
+    assert main([*argv, "--covariates", "nlos", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("commfield fit: error: ") and "of 300 samples" in err
+    assert not (tmp_path / "o" / "fit.nc").exists()
+
+
+@pytest.mark.parametrize("scale", [1e200, -1e160])
+def test_samples_of_absurd_size_name_the_values(scale):
+    t = cf.simulate_channel(cf.Grid((40.0, 30.0), 0.5), cf.ChannelParams(beta=8.0), seed=3)
+    Xs, ys = t.sample(n=80, seed=4)
+    for method in ("mle", "wls"):
+        with pytest.raises(
+            ValueError, match=r"y must be SNR values within \+-1e\+150 dB; entry 0 is -?\d"
+        ) as err:
+            cf.ChannelModel(method=method).fit(Xs, ys * scale)
+        assert "bounds for zeta2" not in str(err.value)
+    with pytest.raises(ValueError, match=r"samples y must be SNR values within \+-1e\+150 dB"):
+        _core.fit_mle(Xs, ys * scale, _core.Base(10.0, 10.0, 0.5))
+    with pytest.raises(ValueError, match=r"samples y must be SNR values within \+-1e\+150 dB"):
+        _core.Kriging(Xs, ys * scale, PARAMS, BASE)

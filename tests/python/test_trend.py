@@ -374,10 +374,11 @@ def test_from_params_and_log_likelihood_take_the_trend():
         )
 
 
-def test_samples_inside_obstacles_are_allowed():
+def test_a_few_samples_inside_obstacles_are_allowed_with_a_warning():
     Xi = np.vstack([X, [[16.5, 9.5], [26.2, 20.1]]])  # two in buildings
     yi = np.concatenate([Y, [10.0, 12.0]])
-    m = model().fit(Xi, yi)
+    with pytest.warns(cf.ObstacleSampleWarning, match=r"2 of 122 samples \(2 %\) lie in obstacle"):
+        m = model().fit(Xi, yi)
     assert np.isfinite(m.predict([[16.5, 9.5]])).all()
 
 
