@@ -61,6 +61,9 @@ if(COMMFIELD_PYTHON)
   pybind11_add_module(_core NO_EXTRAS ${COMMFIELD_BINDING_SOURCES})
   target_link_libraries(_core PRIVATE commfield_core)
   target_compile_options(_core PRIVATE ${COMMFIELD_WARNINGS})
+  # pybind11's and Eigen's headers parsed once for the eleven binding files, not in each.
+  target_precompile_headers(_core PRIVATE <pybind11/pybind11.h> <pybind11/eigen.h>
+                            <pybind11/stl.h> <pybind11/numpy.h> <Eigen/Dense>)
   target_compile_definitions(_core PRIVATE COMMFIELD_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION commfield)
 endif()
@@ -77,6 +80,8 @@ if(COMMFIELD_TESTS)
                                                     ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src)
   target_link_libraries(commfield_tests PRIVATE commfield_core GTest::gtest_main)
   target_compile_options(commfield_tests PRIVATE ${COMMFIELD_WARNINGS})
+  # GoogleTest's and Eigen's headers parsed once for the test files, not in each.
+  target_precompile_headers(commfield_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <random>)
   # Idle OpenMP threads sleep: ctest runs two test processes on two cores.
   gtest_discover_tests(commfield_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")

@@ -29,11 +29,11 @@ $(DEPS): scripts/bootstrap.sh requirements-dev.txt
 	touch $@
 
 # Editable install: Python sources are live, the compiled module is rebuilt when C++ changes.
-# The same build compiles the C++ tests and the benchmark (COMMFIELD_TESTS, COMMFIELD_BENCH).
+# The same build compiles the C++ tests (COMMFIELD_TESTS); `make bench` adds the benchmark.
 TEST_SOURCES := $(shell find tests/cpp bench -type f \( -name '*.cpp' -o -name '*.hpp' \) 2>/dev/null)
 $(INSTALLED): $(DEPS) $(SOURCES) $(TEST_SOURCES)
 	mkdir -p build && flock build/.lock $(PY) -m pip install -q --no-build-isolation --no-deps \
-	  -Cbuild-dir=$(BUILD_DIR) -Ccmake.define.COMMFIELD_TESTS=ON -Ccmake.define.COMMFIELD_BENCH=ON -e .
+	  -Cbuild-dir=$(BUILD_DIR) -Ccmake.define.COMMFIELD_TESTS=ON -e .
 	touch $@
 
 cpp-tests: $(INSTALLED)
@@ -46,7 +46,9 @@ sanitize: $(DEPS)
 # (bench/bench_all.py; about 15 minutes on 2 cores). `make bench BENCH_ARGS=--quick`: a
 # smoke run, written under out/bench/.
 BENCH_ARGS ?=
-bench: $(INSTALLED) cpp-tests
+bench: $(INSTALLED)
+	flock build/.lock bash -c '$(VENV)/bin/cmake -S . -B $(BUILD_DIR) -DCOMMFIELD_BENCH=ON >/dev/null && \
+	  $(VENV)/bin/cmake --build $(BUILD_DIR) --target commfield_bench'
 	$(PY) bench/bench_all.py $(BENCH_ARGS)
 
 # Everything the README shows, from commfield's own output (scripts/readme_figures.sh says

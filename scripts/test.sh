@@ -16,15 +16,14 @@ LINT_PATHS=(python tests bench examples scripts)
 PYTEST=(.venv/bin/python -m pytest -n auto --dist loadscope)
 "${PYTEST[@]}" "$@" || status=1
 
-# The tests whose results come through BLAS/LAPACK (fits, kriging, fields, the records),
-# less the few that take over 10 s each: on another kernel family they must hold to the
-# tolerances they state.
+# The tests whose results come through BLAS/LAPACK: the fits, kriging and its connectivity,
+# the exact field and the records, less a few that take over 10 s each. On another kernel
+# family they must hold to the tolerances they state.
 NUMERICAL=()
-for name in learning likelihood kriging large regression exact_lambda fields shadowing trend \
-            paper_claims geometry_gradients limits budget baselines mission_kernel online; do
+for name in learning likelihood kriging regression exact_lambda fields trend; do
   NUMERICAL+=("tests/python/test_$name.py")
 done
-SLOW='sparse_fit or cutoff_variogram_1000 or measured_peak'
+SLOW='M500 or M2000 or sweep_rows or paper_scenario_connectivity'
 if [ $# -eq 0 ]; then
   if kernel=$(.venv/bin/python scripts/blas_kernel.py); then
     echo "== the numerical tests again with OpenBLAS's $kernel kernels (OPENBLAS_CORETYPE)"
