@@ -7,11 +7,15 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 status=0
-(cd build/py && ctest --output-on-failure -j2) || status=1
 LINT_PATHS=(python tests bench examples scripts)
 .venv/bin/ruff check "${LINT_PATHS[@]}" || status=1
 .venv/bin/ruff format --check "${LINT_PATHS[@]}" || status=1
-.venv/bin/mypy || status=1
+# mypy (one core, ~15 s) beside ctest
+.venv/bin/mypy > build/mypy.log 2>&1 &
+mypy_pid=$!
+(cd build/py && ctest --output-on-failure -j2) || status=1
+wait "$mypy_pid" || status=1
+cat build/mypy.log
 # loadscope: a module's tests share one worker, so module fixtures are built once.
 PYTEST=(.venv/bin/python -m pytest -n auto --dist loadscope)
 "${PYTEST[@]}" "$@" || status=1

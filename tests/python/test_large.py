@@ -194,13 +194,13 @@ def test_sparse_fit_warns_when_the_taper_is_short(truth):
 
 
 def test_sparse_fit_with_a_long_enough_taper():
-    # Short-range shadowing (beta = 1.5 m) sampled densely: a taper of 12 fitted beta stays
-    # sparse and the tapered fit comes close to the dense fit (measured: zeta2 / beta 8 % low,
-    # omega2 22 % high, mean RMS difference 0.05 dB, median std difference 0.8 %).
-    grid = cf.Grid(size=(40.0, 40.0), cell=0.5)
+    # Short-range shadowing (beta = 1.5 m) sampled densely: a taper of 14 fitted beta stays
+    # sparse and the tapered fit comes close to the dense fit (measured: zeta2 / beta 2 % low,
+    # omega2 0.5 % high, mean RMS difference 0.006 dB, median std difference 1.0 %).
+    grid = cf.Grid(size=(30.0, 30.0), cell=0.5)
     params = cf.ChannelParams(K_PL=60.0, n_PL=2.0, zeta2=10.0, beta=1.5, omega2=0.5)
     t = cf.simulate_channel(grid, params, base=BASE, base_height=HEIGHT, seed=31)
-    X, y = t.sample(n=1600, seed=32)
+    X, y = t.sample(n=900, seed=32)
     sparse, cats = fit_quietly(
         cf.ChannelModel(BASE, HEIGHT, solver="sparse", taper_range=20.0), X, y
     )

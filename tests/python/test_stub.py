@@ -16,38 +16,30 @@ ROOT = Path(__file__).resolve().parents[2]
 STUB = ROOT / "python" / "commfield" / "_core.pyi"
 
 
-def test_stub_is_current(tmp_path: Path) -> None:
-    out = tmp_path / "_core.pyi"
-    env = {**os.environ, "PYTHON": sys.executable}
+def _generate(out: Path, hash_seed: str) -> str:
+    env = {**os.environ, "PYTHON": sys.executable, "PYTHONHASHSEED": hash_seed}
     subprocess.run(
         ["bash", str(ROOT / "scripts" / "stubgen.sh"), str(out)],
         check=True,
         capture_output=True,
         env=env,
     )
-    new, old = out.read_text(), STUB.read_text()
-    if new != old:
+    return out.read_text()
+
+
+def test_stub_is_current_and_deterministic(tmp_path: Path) -> None:
+    """The committed stub is what stubgen.sh writes, and two runs with different hash seeds
+    (set and dict orders) write the same stub."""
+    first = _generate(tmp_path / "_core_1.pyi", "1")
+    second = _generate(tmp_path / "_core_2.pyi", "2")
+    assert first == second, "stubgen.sh's output depends on the hash seed"
+    old = STUB.read_text()
+    if first != old:
         diff = "".join(
             list(
                 difflib.unified_diff(
-                    old.splitlines(True), new.splitlines(True), "committed", "generated"
+                    old.splitlines(True), first.splitlines(True), "committed", "generated"
                 )
             )[:40]
         )
         pytest.fail(f"stale: run scripts/stubgen.sh\n{diff}")
-
-
-def test_stub_generation_is_deterministic(tmp_path: Path) -> None:
-    """Two runs with different hash seeds (set and dict orders) write the same stub."""
-    texts = []
-    for seed in ("1", "2"):
-        env = {**os.environ, "PYTHON": sys.executable, "PYTHONHASHSEED": seed}
-        out = tmp_path / f"_core_{seed}.pyi"
-        subprocess.run(
-            ["bash", str(ROOT / "scripts" / "stubgen.sh"), str(out)],
-            check=True,
-            capture_output=True,
-            env=env,
-        )
-        texts.append(out.read_text())
-    assert texts[0] == texts[1]

@@ -44,28 +44,22 @@ struct MleOptions {
   /// (a start whose explored point lies within 1e-2 in every log-parameter of one that
   /// explored at least as high is in that one's basin and is not polished again), and the
   /// best polished optimum wins (optima within 1e-9 of it, relative, are one optimum found
-  /// twice: of those, the one that explored highest). When any polished basin would end with zeta2 or omega2 at a
-  /// bound (its point, or a Newton iterate, outside their box) or its Newton fails, the box
-  /// search of ln(zeta2, beta, omega2) runs every start too, each distinct basin polished by
-  /// L-BFGS then BOBYQA if its gradient is not small; its best replaces the fast path's only
-  /// when higher by more than 1e-9 of |ll|. Each start's polish depends on that start alone,
+  /// twice: of those, the one that explored highest). When any polished basin would end
+  /// with zeta2 or omega2 at a bound (its point, or a Newton iterate, outside their box) or
+  /// its Newton fails, the box search of ln(zeta2, beta, omega2) runs every start too, each
+  /// distinct basin polished by L-BFGS then BOBYQA if its gradient is not small; its best
+  /// replaces the fast path's only when higher by more than 1e-9 of |ll|. Each start's polish depends on that start alone,
   /// so more starts never end lower (to the polishes' stopping tolerance): every start >=
-  /// screened >= one start. How often all 4 starts
-  /// beat the first by > 1e-3 in log-likelihood (`python bench/bench_multistart.py 200 40`;
-  /// 100 m workspace, eight channels of 40 fields each, M = 200): the paper's beta = 50 m
-  /// with omega2 = 0.5, beta = 5, 10 m and a nugget-heavy beta = 20 m: never; beta = 2 m:
-  /// 2 of 40 (by up to 2.6); beta = 2 m, omega2 = 5: 4 of 40 (5.5); beta = 1 m, omega2 = 2:
-  /// 5 of 40 (3.2); beta = 5 m, omega2 = 10: 1 of 40 (8.2). So the others run only where
-  /// they pay (screen_starts).
+  /// screened >= one start. `python bench/bench_multistart.py 200 40` measures how often
+  /// the starts beyond the first pay (the README's channel-learning section says what it
+  /// found), hence the screen (screen_starts).
   int n_starts = 4;
   /// Run the starts beyond the first only where they pay: when the first start's
   /// fast-path optimum has a nugget share omega2 / (zeta2 + omega2) of at least 0.25 or a
   /// beta below the samples' median nearest-neighbour distance; when its explored point is
   /// not interior (zeta2 or omega2 at a bound) the box search runs every start without the
   /// other fast-path runs. The screen decides which starts run, never which polished one
-  /// wins. bench/bench_multistart.py measures it: over 320
-  /// M = 200 fits of eight channels the extra starts found a better optimum (by > 1e-3)
-  /// in 12, all of which the screen ran. false: every start always runs, on both paths.
+  /// wins. false: every start always runs, on both paths.
   bool screen_starts = true;
   int max_evaluations = 500;  ///< per local optimisation
   double xtol_rel = 1e-8;
