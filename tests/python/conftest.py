@@ -208,3 +208,24 @@ def query_points(paper_samples) -> np.ndarray:
     Q = Q[(d > 1.0) & (db > 1.0)][:150]
     assert len(Q) == 150
     return Q
+
+
+#: Modules whose tests take the longest in all (subprocesses, clusters, large fits): collected
+#: first, so that pytest-xdist's loadscope hands them out before the short ones and no worker
+#: is left alone with one of them at the end (the order of the tests is otherwise kept).
+_LONG_MODULES = (
+    "test_cli_interrupt.py",
+    "test_sweep.py",
+    "test_large.py",
+    "test_regression.py",
+    "test_simulation.py",
+    "test_shadowing.py",
+    "test_paper_claims.py",
+    "test_limits.py",
+    "test_files.py",
+)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    rank = {name: k for k, name in enumerate(_LONG_MODULES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
