@@ -125,12 +125,7 @@ def _same(a: Any, b: Any) -> bool:
 def _floats_match(a: Any, b: Any, exact: bool) -> bool:
     if exact:
         return bool(np.array_equal(a, b, equal_nan=True))
-    if not np.array_equal(np.isnan(a), np.isnan(b)):
-        return False
-    scale = float(np.nanmax(np.abs(b))) if np.isfinite(b).any() else 0.0
-    with np.errstate(invalid="ignore"):
-        d = np.abs(a - b)
-    return bool(np.all((d <= RTOL * scale) | (a == b) | np.isnan(b)))
+    return _scaled_close(a, b, RTOL)
 
 
 def _ll_tolerance(ll: float) -> float:
