@@ -215,7 +215,6 @@ struct Optimum {
   Vector trend;
   Matrix information;     // of `full` at the optimum; empty: not computed yet
   bool failed = true;
-  int run = -1;            // the fast path: which exploring run was polished
 };
 
 // The box of eta = (ln beta, ln r), r = omega2 / zeta2, spanned by that of ln(zeta2, beta,
@@ -490,9 +489,7 @@ Optimum fit_box(const Likelihood& lik, const Likelihood& explore, bool subsample
     optimizer = "LN_BOBYQA";
     message += " derivative-free fallback used;";
   }
-  Optimum out = optima[w];
-  out.run = basins[w];
-  return out;
+  return optima[w];
 }
 
 }  // namespace
@@ -610,7 +607,6 @@ FitResult fit_mle(PointsRef X, VectorRef y, const Base& base, const MleOptions& 
     for (int t = 0; t < nt; ++t) {
       if (errors[t]) std::rethrow_exception(errors[t]);
       evaluations += evals[t];
-      polished[todo[t]].run = todo[t];
       if (polished[todo[t]].failed) needs_box = true;  // a basin at a bound, or Newton failed
     }
   };
